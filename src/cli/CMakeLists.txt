@@ -1,0 +1,12 @@
+# The one CLI: every cmd_*.cpp here is a subcommand that registers itself.
+file(GLOB HA2G_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
+add_executable(ha2g main.cpp ${HA2G_CMD_SOURCES})
+target_precompile_headers(ha2g REUSE_FROM ha2g_pch)
+set(cli_deps ha2g_common ha2g_io)
+foreach(l ha2g_skeleton ha2g_audio ha2g_text ha2g_model ha2g_data ha2g_train ha2g_infer ha2g_eval ha2g_render ha2g_convert ha2g_parity)
+  if(TARGET ${l})
+    list(APPEND cli_deps ${l})
+  endif()
+endforeach()
+target_link_libraries(ha2g PRIVATE ha2g_pch ${cli_deps} CLI11::CLI11)
+set_target_properties(ha2g PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

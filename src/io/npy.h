@@ -1,0 +1,18 @@
+// NumPy .npy reader and writer (format versions 1.0–3.0, little-endian, C order) for users' numpy interop.
+#pragma once
+#include <torch/torch.h>
+
+#include <string>
+#include <string_view>
+
+namespace ha2g {
+
+// Parses an .npy image; supports <f8 <f4 <f2 <i8 <i4 <i2 |i1 |u1 |b1, C order (Fortran order is
+// transposed on load). Every size is validated. Throws ha2g::Error naming `source`.
+torch::Tensor parse_npy(std::string_view bytes, const std::string& source);
+torch::Tensor load_npy(const std::string& path);
+
+std::string serialize_npy(const torch::Tensor& t);
+void save_npy(const std::string& path, const torch::Tensor& t);  // atomic
+
+}  // namespace ha2g

@@ -1,0 +1,169 @@
+// safetensors reader/writer with strict validation (see safetensors.h).
+#include "io/safetensors.h"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cstring>
+#include <limits>
+
+#include "common/atomic_file.h"
+#include "common/error.h"
+
+namespace ha2g {
+namespace {
+
+constexpr uint64_t kMaxHeader = 100ull << 20;  // 100 MiB of JSON is far beyond any real model
+
+struct DtypeInfo {
+  const char* name;
+  torch::ScalarType type;
+  size_t size;
+};
+constexpr DtypeInfo kDtypes[] = {
+    {"F64", torch::kFloat64, 8}, {"F32", torch::kFloat32, 4}, {"F16", torch::kFloat16, 2},
+    {"BF16", torch::kBFloat16, 2}, {"I64", torch::kInt64, 8}, {"I32", torch::kInt32, 4},
+    {"I16", torch::kInt16, 2},   {"I8", torch::kInt8, 1},     {"U8", torch::kUInt8, 1},
+    {"BOOL", torch::kBool, 1},
+};
+
+const DtypeInfo* find_dtype(const std::string& n) {
+  for (const auto& d : kDtypes)
+    if (n == d.name) return &d;
+  return nullptr;
+}
+
+uint64_t read_u64le(const char* p) {
+  uint64_t v = 0;
+  for (int i = 7; i >= 0; --i) v = (v << 8) | uint8_t(p[i]);
+  return v;
+}
+
+}  // namespace
+
+const torch::Tensor& TensorFile::at(const std::string& name) const {
+  auto it = tensors.find(name);
+  if (it == tensors.end()) fail(source, "missing tensor '" + name + "'");
+  return it->second;
+}
+
+std::string TensorFile::meta(const std::string& key, const std::string& def) const {
+  auto it = metadata.find(key);
+  return it == metadata.end() ? def : it->second;
+}
+
+std::string safetensors_dtype_name(torch::ScalarType t) {
+  for (const auto& d : kDtypes)
+    if (d.type == t) return d.name;
+  fail("safetensors", std::string("unsupported dtype ") + c10::toString(t));
+}
+
+TensorFile parse_safetensors(std::string_view bytes, const std::string& source) {
+  TensorFile tf;
+  tf.source = source;
+  if (bytes.size() < 8) fail(source, "not a safetensors file (shorter than its 8-byte header length)");
+  uint64_t n = read_u64le(bytes.data());
+  if (n < 2 || n > kMaxHeader) fail(source, "not a safetensors file (header length " + std::to_string(n) + " out of range)");
+  if (n > bytes.size() - 8) fail(source, "truncated: header length " + std::to_string(n) + " exceeds file size");
+  const char* data = bytes.data() + 8 + n;
+  const uint64_t data_size = bytes.size() - 8 - n;
+
+  nlohmann::json header;
+  try {
+    header = nlohmann::json::parse(bytes.substr(8, n));
+  } catch (const std::exception& e) {
+    fail(source, std::string("invalid JSON header: ") + e.what());
+  }
+  if (!header.is_object()) fail(source, "header is not a JSON object");
+
+  struct Span {
+    uint64_t b, e;
+    std::string name;
+  };
+  std::vector<Span> spans;
+  for (auto it = header.begin(); it != header.end(); ++it) {
+    const std::string& name = it.key();
+    const auto& v = it.value();
+    if (name == "__metadata__") {
+      if (!v.is_object()) fail(source, "__metadata__ is not an object");
+      for (auto m = v.begin(); m != v.end(); ++m) {
+        if (!m.value().is_string()) fail(source, "__metadata__ value '" + m.key() + "' is not a string");
+        tf.metadata[m.key()] = m.value().get<std::string>();
+      }
+      continue;
+    }
+    const std::string where = "tensor '" + name + "'";
+    if (!v.is_object() || !v.contains("dtype") || !v.contains("shape") || !v.contains("data_offsets"))
+      fail(source, where + ": needs dtype, shape and data_offsets");
+    if (!v["dtype"].is_string()) fail(source, where + ": dtype is not a string");
+    const DtypeInfo* dt = find_dtype(v["dtype"].get<std::string>());
+    if (!dt) fail(source, where + ": unsupported dtype " + v["dtype"].get<std::string>());
+    const auto& sh = v["shape"];
+    if (!sh.is_array() || sh.size() > 16) fail(source, where + ": shape must be an array of at most 16 dims");
+    std::vector<int64_t> shape;
+    uint64_t numel = 1;
+    for (const auto& d : sh) {
+      if (!d.is_number_unsigned()) fail(source, where + ": shape entries must be non-negative integers");
+      uint64_t x = d.get<uint64_t>();
+      if (x > uint64_t(std::numeric_limits<int64_t>::max())) fail(source, where + ": dimension too large");
+      if (x != 0 && numel > std::numeric_limits<uint64_t>::max() / x) fail(source, where + ": element count overflows");
+      numel *= x;
+      shape.push_back(int64_t(x));
+    }
+    const auto& off = v["data_offsets"];
+    if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() || !off[1].is_number_unsigned())
+      fail(source, where + ": data_offsets must be two non-negative integers");
+    uint64_t b = off[0].get<uint64_t>(), e = off[1].get<uint64_t>();
+    if (b > e || e > data_size)
+      fail(source, where + ": data_offsets [" + std::to_string(b) + ", " + std::to_string(e) +
+                       "] outside the data section of " + std::to_string(data_size) + " bytes");
+    if (numel > std::numeric_limits<uint64_t>::max() / dt->size || numel * dt->size != e - b)
+      fail(source, where + ": " + std::to_string(e - b) + " bytes do not match dtype " + dt->name + " and shape " +
+                       shape_str(shape));
+    spans.push_back({b, e, name});
+    torch::Tensor t = torch::empty(shape, torch::TensorOptions().dtype(dt->type));
+    if (e > b) std::memcpy(t.data_ptr(), data + b, e - b);
+    tf.tensors.emplace(name, std::move(t));
+  }
+  std::sort(spans.begin(), spans.end(), [](const Span& x, const Span& y) { return x.b < y.b; });
+  for (size_t i = 1; i < spans.size(); ++i)
+    if (spans[i].b < spans[i - 1].e && spans[i].e > spans[i].b)
+      fail(source, "tensors '" + spans[i - 1].name + "' and '" + spans[i].name + "' overlap");
+  return tf;
+}
+
+TensorFile load_safetensors(const std::string& path) { return parse_safetensors(read_file(path), path); }
+
+std::string serialize_safetensors(const std::map<std::string, torch::Tensor>& tensors,
+                                  const std::map<std::string, std::string>& metadata) {
+  nlohmann::json header = nlohmann::json::object();
+  std::vector<torch::Tensor> cpu;
+  uint64_t offset = 0;
+  for (const auto& [name, t0] : tensors) {
+    if (name == "__metadata__") fail(name, "reserved tensor name");
+    torch::Tensor t = t0.detach().to(torch::kCPU).contiguous();
+    uint64_t nbytes = uint64_t(t.numel()) * t.element_size();
+    header[name] = {{"dtype", safetensors_dtype_name(t.scalar_type())},
+                    {"shape", t.sizes().vec()},
+                    {"data_offsets", {offset, offset + nbytes}}};
+    offset += nbytes;
+    cpu.push_back(t);
+  }
+  if (!metadata.empty()) header["__metadata__"] = metadata;
+  std::string h = header.dump();
+  while (h.size() % 8) h.push_back(' ');
+  std::string out;
+  out.reserve(8 + h.size() + offset);
+  uint64_t n = h.size();
+  for (int i = 0; i < 8; ++i) out.push_back(char((n >> (8 * i)) & 0xff));
+  out += h;
+  for (const auto& t : cpu) out.append(static_cast<const char*>(t.data_ptr()), size_t(t.numel()) * t.element_size());
+  return out;
+}
+
+void save_safetensors(const std::string& path, const std::map<std::string, torch::Tensor>& tensors,
+                      const std::map<std::string, std::string>& metadata) {
+  write_bytes_atomic(path, serialize_safetensors(tensors, metadata));
+}
+
+}  // namespace ha2g

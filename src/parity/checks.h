@@ -1,0 +1,29 @@
+// Checker functions, one per fixture kind, grouped by the area of the system they exercise.
+#pragma once
+#include "parity/parity.h"
+
+namespace ha2g::parity {
+// check_audio.cpp — audio front-end vs real librosa 0.8.1
+void check_librosa_audio(const Fixture&, Report&);
+void check_librosa_filters(const Fixture&, Report&);
+// check_pose.cpp — skeleton conversions and dataset window filters
+void check_pose_convert(const Fixture&, Report&);
+void check_motion_filter(const Fixture&, Report&);
+// check_model.cpp — every network
+void check_audio_encoder(const Fixture&, Report&);
+void check_text_encoder(const Fixture&, Report&);
+void check_generator_levels(const Fixture&, Report&);
+void check_cascade(const Fixture&, Report&);
+void check_discriminator(const Fixture&, Report&);
+void check_motion_ae(const Fixture&, Report&);
+// check_train.cpp — one training iteration
+void check_train_step(const Fixture&, Report&);
+// check_infer.cpp — long-audio generation
+void check_long_audio(const Fixture&, Report&);
+// check_eval.cpp — metrics
+void check_frechet(const Fixture&, Report&);
+void check_diversity(const Fixture&, Report&);
+void check_bc_motion(const Fixture&, Report&);
+// check_import.cpp — published checkpoint import
+void check_official_checkpoint(const Fixture&, Report&);
+}  // namespace ha2g::parity
