@@ -1,0 +1,56 @@
+// Our model file: the whole HA2GModel as safetensors (names audio.*, g1.*.., text.*, dis.*) with metadata
+// (format "ha2g-model", version, hint, config JSON, vocabularies, statistics, quirks, training info);
+// and the FGD feature-network file (MotionAE, format "ha2g-fgd-net"). Atomic writes, strict loads.
+#pragma once
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+#include "model/config.h"
+#include "model/discriminator.h"
+#include "model/ha2g_model.h"
+
+namespace ha2g {
+
+inline constexpr const char* kModelFileFormat = "ha2g-model";
+inline constexpr int kModelFileVersion = 1;
+inline constexpr const char* kFgdNetFileFormat = "ha2g-fgd-net";
+
+struct ModelFileInfo {
+  std::string hint;                   // free text shown to users (e.g. "TED-Expressive, trained by ...")
+  std::vector<std::string> words;     // word vocabulary by index (PAD, SOS, EOS, UNK, ...); may be empty
+  std::vector<std::string> speakers;  // speaker vocabulary by index (row 0 unused); may be empty
+  std::vector<double> mean_dir_vec;   // stored only when different from the skeleton's table
+  std::vector<double> mean_pose;      // likewise
+  nlohmann::json training = nlohmann::json::object();  // epoch, FGD, dataset, command line...
+};
+
+struct SaveModelOptions {
+  bool float16 = false;  // store floating tensors as F16 (loaded back as float32)
+  bool include_discriminator = true;
+};
+
+// Atomic write. Metadata "quirks" records config.quirks (the switches the model was trained with).
+void save_model_file(const std::string& path, HA2GModel& model, const ModelFileInfo& info,
+                     const SaveModelOptions& opt = {});
+
+struct LoadedModel {
+  ModelConfig config;
+  HA2GModel model{nullptr};  // eval mode, on `device`
+  ModelFileInfo info;
+  bool has_discriminator = false;
+};
+
+// Error (naming the file) for: not a safetensors file, wrong format/version, bad config JSON, vocabulary
+// sizes that do not match the tensors, any missing / unexpected / mis-shaped / non-finite tensor.
+LoadedModel load_model_file(const std::string& path, torch::Device device = torch::kCPU);
+// Only the metadata (cheap: no model is built).
+ModelFileInfo read_model_file_info(const std::string& path, ModelConfig* config = nullptr);
+
+// FGD feature network (TED-Expressive MotionAE).
+void save_fgd_net_file(const std::string& path, MotionAE& net, const nlohmann::json& info = nlohmann::json::object());
+MotionAE load_fgd_net_file(const std::string& path, torch::Device device = torch::kCPU, nlohmann::json* info = nullptr);
+
+}  // namespace ha2g
