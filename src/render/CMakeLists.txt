@@ -1,0 +1,2 @@
+ha2g_add_lib(ha2g_render SOURCES motion.cpp bvh.cpp draw.cpp video.cpp
+  DEPS ha2g_skeleton ha2g_io ha2g_common PkgConfig::CAIRO PkgConfig::FFMPEG)
