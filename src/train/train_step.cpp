@@ -77,7 +77,7 @@ CascadeInput cascade_input(const std::vector<torch::Tensor>& audio, const StepIn
 StepResult train_step(HA2GModel& model, Optimizers& opt, const StepInputs& in, const StepOptions& so) {
   const ModelConfig& cfg = model->config();
   check_inputs(cfg, in);
-  const Skeleton& sk = config_skeleton(cfg);
+  const Skeleton& sk = so.skeleton ? *so.skeleton : config_skeleton(cfg);
   const int L = model->n_levels();
   const bool gan_phase = so.epoch > cfg.loss_warmup;
   StepResult r;

@@ -40,6 +40,9 @@ struct StepOptions {
   int64_t epoch = 0;          // 0-based; the D step and the GAN term run iff epoch > loss_warmup
   bool capture_d_grads = false;  // keep copies of the D-step gradients (parity; they are overwritten later)
   bool keep_outputs = false;     // keep the cascades' outputs and audio features in the result
+  // Skeleton for the physical loss (mean_dir_vec the data was normalized with, angle statistics);
+  // nullptr = the config's skeleton tables (published constants).
+  const Skeleton* skeleton = nullptr;
 };
 
 struct StepResult {

@@ -1,0 +1,104 @@
+// `ha2g train` (HA2G on a built dataset, resumable) and `ha2g train-ae` (the FGD motion autoencoder).
+#include <cstdio>
+
+#include "cli/command.h"
+#include "common/runtime.h"
+#include "model/config.h"
+#include "train/trainer.h"
+
+namespace ha2g::cli {
+namespace {
+
+Command train_cmd(
+    "train",
+    "Train HA2G on a dataset built with `ha2g dataset build`.\n"
+    "Writes <out>/best.safetensors (best validation metric: FGD with --ae, else the validation L1),\n"
+    "<out>/checkpoint_NNN.safetensors every `checkpoint_every` epochs, <out>/last.safetensors (resume state:\n"
+    "model, optimizers, epoch, RNG), <out>/metrics.jsonl (one JSON object per epoch) and <out>/config.yml.",
+    [](CLI::App& app) {
+      struct Args {
+        std::string config, data, out, device = "cpu", ae;
+        bool resume = false, quiet = false, no_progress = false;
+        int64_t seed = -1, epochs = -1, limit_train = 0, limit_val = 0;
+        int threads = 0, workers = -1;
+        std::vector<std::string> sets;
+      };
+      auto a = std::make_shared<Args>();
+      app.add_option("--config", a->config, "YAML config (configs/ted_expressive.yml ...)")->required();
+      app.add_option("--data", a->data, "dataset folder")->required();
+      app.add_option("--out", a->out, "output folder for checkpoints and metrics")->required();
+      app.add_option("--device", a->device, "cpu | cuda | cuda:N")->capture_default_str();
+      app.add_flag("--resume", a->resume, "continue the run in --out from its last.safetensors");
+      app.add_option("--seed", a->seed, "random seed (default: config random_seed, else 0)");
+      app.add_option("--epochs", a->epochs, "number of epochs (overrides the config)");
+      app.add_option("--ae", a->ae, "FGD feature network (ha2g train-ae output): FGD in validation, best = lowest FGD");
+      app.add_option("--set", a->sets, "config override key=value (repeatable), e.g. --set batch_size=32");
+      app.add_option("--limit-train", a->limit_train, "use only the first N training windows");
+      app.add_option("--limit-val", a->limit_val, "use only the first N validation windows");
+      app.add_option("--threads", a->threads, "CPU threads (0 = all cores)");
+      app.add_option("--workers", a->workers, "data loader threads (default: config loader_workers)");
+      app.add_flag("--no-progress", a->no_progress, "no progress bar");
+      app.add_flag("-q,--quiet", a->quiet, "only the final summary line");
+      return [a]() {
+        use_all_cores(a->threads);
+        train::TrainOptions o;
+        o.config = load_model_config(a->config);
+        for (const auto& s : a->sets) apply_config_override(o.config, s);
+        o.config_source = a->config;
+        o.data_dir = a->data;
+        o.out_dir = a->out;
+        o.device = a->device;
+        o.resume = a->resume;
+        o.seed = a->seed;
+        o.epochs = a->epochs;
+        o.ae_path = a->ae;
+        o.limit_train = a->limit_train;
+        o.limit_val = a->limit_val;
+        o.workers = a->workers;
+        o.progress = !a->no_progress && !a->quiet;
+        o.quiet = a->quiet;
+        auto s = train::run_training(o);
+        std::printf("%s\n", s.line().c_str());
+        return 0;
+      };
+    });
+
+Command train_ae_cmd(
+    "train-ae",
+    "Train the motion autoencoder used as the FGD feature network (DESIGN §6.6): L1 + frame-difference L1 +\n"
+    "0.001·Σ(1−cos), Adam (0.5, 0.999), step LR ×0.1 every 30 epochs. Writes <out>/fgd_net.safetensors (best\n"
+    "validation loss), <out>/fgd_net_last.safetensors and <out>/metrics_ae.jsonl.",
+    [](CLI::App& app) {
+      auto o = std::make_shared<train::AeTrainOptions>();
+      auto fixed_slope = std::make_shared<bool>(false);
+      auto threads = std::make_shared<int>(0);
+      auto no_progress = std::make_shared<bool>(false);
+      app.add_option("--data", o->data_dir, "dataset folder")->required();
+      app.add_option("--out", o->out_dir, "output folder")->required();
+      app.add_option("--device", o->device, "cpu | cuda | cuda:N")->capture_default_str();
+      app.add_option("--epochs", o->epochs, "epochs")->capture_default_str();
+      app.add_option("--batch-size", o->batch_size, "batch size")->capture_default_str();
+      app.add_option("--lr", o->learning_rate, "initial learning rate")->capture_default_str();
+      app.add_option("--lr-step", o->lr_step_epochs, "epochs between learning-rate drops")->capture_default_str();
+      app.add_option("--seed", o->seed, "random seed")->capture_default_str();
+      app.add_option("--limit-train", o->limit_train, "use only the first N training windows");
+      app.add_option("--limit-val", o->limit_val, "use only the first N validation windows");
+      app.add_option("--workers", o->workers, "data loader threads")->capture_default_str();
+      app.add_option("--threads", *threads, "CPU threads (0 = all cores)");
+      app.add_flag("--fixed-leaky-slope", *fixed_slope,
+                   "LeakyReLU slope 0.2 after the Linear layers (default: the published 1.0, quirk fgd_leaky_slope1)");
+      app.add_flag("--no-progress", *no_progress, "no progress bar");
+      app.add_flag("-q,--quiet", o->quiet, "only the final summary line");
+      return [o, fixed_slope, threads, no_progress]() {
+        use_all_cores(*threads);
+        train::AeTrainOptions opt = *o;
+        opt.linear_leaky_slope = *fixed_slope ? 0.2 : 1.0;
+        opt.progress = !*no_progress && !opt.quiet;
+        auto s = train::run_ae_training(opt);
+        std::printf("%s\n", s.line().c_str());
+        return 0;
+      };
+    });
+
+}  // namespace
+}  // namespace ha2g::cli

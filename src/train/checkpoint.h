@@ -1,0 +1,42 @@
+// Resumable training state as one safetensors file: model tensors, every Adam moment and step count, the
+// CPU random generator, epoch and best-so-far, with the config as JSON metadata. Written atomically.
+#pragma once
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace ha2g::train {
+
+inline constexpr const char* kTrainStateFormat = "ha2g-train-state";
+inline constexpr int kTrainStateVersion = 1;
+
+// One optimizer with the names of the parameters it holds (the names identify the moments on disk).
+struct NamedOptimizer {
+  std::string name;                      // e.g. "g1", "audio", "dis", "ae"
+  torch::optim::Adam* optimizer = nullptr;
+  torch::nn::Module* module = nullptr;   // parameters are named by module->named_parameters()
+  std::vector<torch::nn::Module*> extra_modules;  // further modules whose parameters it also holds
+};
+
+struct TrainState {
+  int64_t next_epoch = 0;      // the epoch to run next (0-based)
+  double best_metric = 1e10;   // best validation metric so far (FGD when available, else loss)
+  int64_t best_epoch = -1;
+  std::string best_metric_name = "val_loss";
+  nlohmann::json extra = nlohmann::json::object();  // free-form (config, dataset, command line ...)
+};
+
+// Writes model tensors ("model.<name>"), optimizer state ("opt.<opt>.<param>.exp_avg|exp_avg_sq" plus
+// step counts and lr in metadata), the CPU generator state ("rng.cpu") and `state`.
+void save_train_state(const std::string& path, torch::nn::Module& model, const std::vector<NamedOptimizer>& opts,
+                      const TrainState& state);
+
+// Restores everything saved by save_train_state into `model` and `opts` (on the model's device). Error
+// naming the file when the format is wrong or any tensor is missing, unexpected or mis-shaped.
+TrainState load_train_state(const std::string& path, torch::nn::Module& model, const std::vector<NamedOptimizer>& opts,
+                            bool restore_rng = true);
+
+}  // namespace ha2g::train
