@@ -1,0 +1,189 @@
+// Model files: HA2GModel / MotionAE ⇄ safetensors with JSON metadata (strict, atomic).
+#include "infer/model_file.h"
+
+#include "common/error.h"
+#include "io/safetensors.h"
+#include "model/weights.h"
+#include "skeleton/skeleton.h"
+
+namespace ha2g {
+namespace {
+
+nlohmann::json parse_meta_json(const TensorFile& tf, const std::string& key, const std::string& path, bool required) {
+  if (!tf.metadata.count(key)) {
+    if (required) fail(path, "metadata key '" + key + "' is missing");
+    return nullptr;
+  }
+  try {
+    return nlohmann::json::parse(tf.metadata.at(key));
+  } catch (const nlohmann::json::exception& e) {
+    fail(path, "metadata '" + key + "' is not valid JSON");
+  }
+}
+
+std::vector<std::string> string_list(const nlohmann::json& j, const std::string& key, const std::string& path) {
+  std::vector<std::string> v;
+  if (j.is_null()) return v;
+  if (!j.is_array()) fail(path, "metadata '" + key + "' must be a list of strings");
+  v.reserve(j.size());
+  for (const auto& e : j) {
+    if (!e.is_string()) fail(path, "metadata '" + key + "' must be a list of strings");
+    v.push_back(e.get<std::string>());
+  }
+  return v;
+}
+
+std::vector<double> number_list(const nlohmann::json& j, const std::string& key, const std::string& path) {
+  std::vector<double> v;
+  if (j.is_null()) return v;
+  if (!j.is_array()) fail(path, "metadata '" + key + "' must be a list of numbers");
+  for (const auto& e : j) {
+    if (!e.is_number()) fail(path, "metadata '" + key + "' must be a list of numbers");
+    v.push_back(e.get<double>());
+  }
+  return v;
+}
+
+bool same_as_table(const std::vector<double>& v, const std::vector<double>& table) {
+  if (v.size() != table.size()) return false;
+  for (size_t i = 0; i < v.size(); ++i)
+    if (std::abs(v[i] - table[i]) > 1e-9) return false;
+  return true;
+}
+
+std::map<std::string, torch::Tensor> for_storage(const StateDict& sd, bool f16) {
+  std::map<std::string, torch::Tensor> out;
+  for (const auto& [k, v] : sd) {
+    auto t = v.detach().to(torch::kCPU);
+    if (f16 && t.is_floating_point()) t = t.to(torch::kFloat16);
+    out[k] = t.contiguous();
+  }
+  return out;
+}
+
+void check_format(const TensorFile& tf, const std::string& path, const char* format) {
+  const std::string f = tf.meta("format");
+  require(f == format, path,
+          f.empty() ? std::string("not a ") + format + " file (no 'format' metadata)"
+                    : "not a " + std::string(format) + " file (format '" + f + "')");
+  const std::string ver = tf.meta("version");
+  int v = 0;
+  try {
+    v = std::stoi(ver);
+  } catch (...) {
+    fail(path, "bad 'version' metadata '" + ver + "'");
+  }
+  require(v >= 1 && v <= kModelFileVersion, path,
+          "file format version " + ver + " is not supported by this build (supports 1.." +
+              std::to_string(kModelFileVersion) + ")");
+}
+
+}  // namespace
+
+void save_model_file(const std::string& path, HA2GModel& model, const ModelFileInfo& info, const SaveModelOptions& opt) {
+  const ModelConfig& cfg = model->config();
+  StateDict sd = state_dict(*model);
+  if (!opt.include_discriminator)
+    for (auto it = sd.begin(); it != sd.end();) it = it->first.rfind("dis.", 0) == 0 ? sd.erase(it) : std::next(it);
+  require(info.words.empty() || int64_t(info.words.size()) == cfg.n_words, path,
+          "word vocabulary has " + std::to_string(info.words.size()) + " entries but the model has n_words " +
+              std::to_string(cfg.n_words));
+  require(info.speakers.empty() || int64_t(info.speakers.size()) == cfg.n_speakers, path,
+          "speaker list has " + std::to_string(info.speakers.size()) + " entries but the model has n_speakers " +
+              std::to_string(cfg.n_speakers));
+  std::map<std::string, std::string> meta;
+  meta["format"] = kModelFileFormat;
+  meta["version"] = std::to_string(kModelFileVersion);
+  meta["hint"] = info.hint;
+  meta["config"] = config_to_json(cfg).dump();
+  meta["words"] = nlohmann::json(info.words).dump();
+  meta["speakers"] = nlohmann::json(info.speakers).dump();
+  const Skeleton& sk = config_skeleton(cfg);
+  if (!info.mean_dir_vec.empty() && !same_as_table(info.mean_dir_vec, sk.mean_dir_vec))
+    meta["mean_dir_vec"] = nlohmann::json(info.mean_dir_vec).dump();
+  if (!info.mean_pose.empty() && !same_as_table(info.mean_pose, sk.mean_pose))
+    meta["mean_pose"] = nlohmann::json(info.mean_pose).dump();
+  meta["quirks"] = config_to_json(cfg)["quirks"].dump();
+  meta["training"] = info.training.dump();
+  meta["dtype"] = opt.float16 ? "F16" : "F32";
+  meta["has_discriminator"] = opt.include_discriminator ? "true" : "false";
+  save_safetensors(path, for_storage(sd, opt.float16), meta);
+}
+
+static LoadedModel load_model_impl(const std::string& path, torch::Device device, bool build) {
+  TensorFile tf = load_safetensors(path);
+  check_format(tf, path, kModelFileFormat);
+  LoadedModel r;
+  r.config = config_from_json(parse_meta_json(tf, "config", path, true), path + " (config metadata)");
+  r.info.hint = tf.meta("hint");
+  r.info.words = string_list(parse_meta_json(tf, "words", path, false), "words", path);
+  r.info.speakers = string_list(parse_meta_json(tf, "speakers", path, false), "speakers", path);
+  r.info.mean_dir_vec = number_list(parse_meta_json(tf, "mean_dir_vec", path, false), "mean_dir_vec", path);
+  r.info.mean_pose = number_list(parse_meta_json(tf, "mean_pose", path, false), "mean_pose", path);
+  auto training = parse_meta_json(tf, "training", path, false);
+  r.info.training = training.is_null() ? nlohmann::json::object() : training;
+  const Skeleton& sk = config_skeleton(r.config);
+  require(r.info.mean_dir_vec.empty() || int64_t(r.info.mean_dir_vec.size()) == sk.pose_dim(), path,
+          "mean_dir_vec metadata has the wrong length");
+  require(r.info.mean_pose.empty() || int64_t(r.info.mean_pose.size()) == 3 * sk.n_joints, path,
+          "mean_pose metadata has the wrong length");
+  require(r.info.words.empty() || int64_t(r.info.words.size()) == r.config.n_words, path,
+          "word vocabulary has " + std::to_string(r.info.words.size()) + " entries, config n_words is " +
+              std::to_string(r.config.n_words));
+  require(r.info.speakers.empty() || int64_t(r.info.speakers.size()) == r.config.n_speakers, path,
+          "speaker list has " + std::to_string(r.info.speakers.size()) + " entries, config n_speakers is " +
+              std::to_string(r.config.n_speakers));
+  r.has_discriminator = tf.meta("has_discriminator", "true") == "true";
+  if (!build) return r;
+  r.model = HA2GModel(r.config);
+  StateDict sd = tf.tensors;
+  if (!r.has_discriminator)  // keep the freshly initialised D (inference does not use it)
+    for (auto& [k, v] : state_dict(*r.model->dis, "dis.")) sd.emplace(k, v);
+  load_state_dict(*r.model, sd, path);
+  r.model->eval();
+  r.model->to(device);
+  return r;
+}
+
+LoadedModel load_model_file(const std::string& path, torch::Device device) { return load_model_impl(path, device, true); }
+
+ModelFileInfo read_model_file_info(const std::string& path, ModelConfig* config) {
+  auto r = load_model_impl(path, torch::kCPU, false);
+  if (config) *config = r.config;
+  return r.info;
+}
+
+void save_fgd_net_file(const std::string& path, MotionAE& net, const nlohmann::json& info) {
+  std::map<std::string, std::string> meta;
+  meta["format"] = kFgdNetFileFormat;
+  meta["version"] = std::to_string(kModelFileVersion);
+  meta["pose_dim"] = std::to_string(net->options.pose_dim());
+  meta["latent_dim"] = std::to_string(net->options.latent_dim());
+  meta["linear_leaky_slope"] = nlohmann::json(net->options.linear_leaky_slope()).dump();
+  meta["info"] = info.dump();
+  save_safetensors(path, for_storage(state_dict(*net), false), meta);
+}
+
+MotionAE load_fgd_net_file(const std::string& path, torch::Device device, nlohmann::json* info) {
+  TensorFile tf = load_safetensors(path);
+  check_format(tf, path, kFgdNetFileFormat);
+  auto num = [&](const std::string& key) {
+    auto j = parse_meta_json(tf, key, path, true);
+    if (!j.is_number()) fail(path, "metadata '" + key + "' must be a number");
+    return j.get<double>();
+  };
+  const double pd = num("pose_dim"), ld = num("latent_dim"), slope = num("linear_leaky_slope");
+  require(pd == 126 || pd == 27, path, "pose_dim must be 126 or 27");
+  require(ld >= 1 && ld <= 4096 && ld == std::floor(ld), path, "bad latent_dim");
+  MotionAE net(MotionAEOptions(int64_t(pd)).latent_dim(int64_t(ld)).linear_leaky_slope(slope));
+  load_state_dict(*net, tf.tensors, path);
+  if (info) {
+    auto j = parse_meta_json(tf, "info", path, false);
+    *info = j.is_null() ? nlohmann::json::object() : j;
+  }
+  net->eval();
+  net->to(device);
+  return net;
+}
+
+}  // namespace ha2g
