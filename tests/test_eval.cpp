@@ -1,0 +1,285 @@
+// Tests of the evaluation metrics: Fréchet distance, Diversity, Beat Consistency (hand cases, synthetic
+// motion with its own click audio) and the parity fixtures frechet / diversity / bc_motion.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "common/error.h"
+#include "eval/beat.h"
+#include "eval/metrics.h"
+#include "parity/checks.h"
+#include "skeleton/skeleton.h"
+#include "testing.h"
+
+namespace {
+using namespace ha2g;
+using namespace ha2g::eval;
+
+torch::Tensor randn(std::vector<int64_t> shape, uint64_t seed) {
+  auto g = at::detail::createCPUGenerator(seed);
+  return torch::randn(shape, g, torch::TensorOptions().dtype(torch::kFloat64));
+}
+
+// ---------------------------------------------------------------- Fréchet
+
+TEST(Frechet, IdenticalSetsGiveZero) {
+  auto x = randn({300, 16}, 1);
+  auto r = frechet_distance(x, x);
+  EXPECT_FALSE(r.failed);
+  EXPECT_FALSE(r.retried);
+  EXPECT_NEAR(r.value, 0.0, 1e-8);
+  EXPECT_NEAR(r.mean_term, 0.0, 1e-20);
+}
+
+TEST(Frechet, ShiftedMeansGiveSquaredShift) {
+  auto x = randn({400, 12}, 2);
+  auto delta = torch::linspace(-1.0, 2.0, 12, torch::kFloat64);
+  auto r = frechet_distance(x + delta, x);
+  const double expect = delta.dot(delta).item<double>();
+  EXPECT_NEAR(r.value, expect, 1e-8 * expect);
+  EXPECT_NEAR(r.mean_term, expect, 1e-10 * expect);
+}
+
+TEST(Frechet, DiagonalGaussiansClosedForm) {
+  // FD of N(μ1, diag s1²) and N(μ2, diag s2²) = ‖μ1−μ2‖² + Σ (s1 − s2)².
+  FeatureStats a, b;
+  a.mu = torch::tensor({0.0, 1.0, 2.0}, torch::kFloat64);
+  b.mu = torch::tensor({1.0, 1.0, 0.0}, torch::kFloat64);
+  a.sigma = torch::diag(torch::tensor({4.0, 1.0, 9.0}, torch::kFloat64));
+  b.sigma = torch::diag(torch::tensor({1.0, 1.0, 1.0}, torch::kFloat64));
+  a.n = b.n = 10;
+  auto r = frechet_distance(a, b);
+  EXPECT_NEAR(r.value, 1.0 + 4.0 + (1.0 + 0.0 + 4.0), 1e-10);
+  EXPECT_NEAR(r.tr_sqrt, 2.0 + 1.0 + 3.0, 1e-10);
+}
+
+TEST(Frechet, SingularCovarianceIsHandled) {
+  // Fewer samples than dimensions (rank-deficient covariance) and a constant feature set (zero covariance).
+  auto few = randn({5, 32}, 3), other = randn({7, 32}, 4);
+  auto r = frechet_distance(few, other);
+  EXPECT_FALSE(r.failed);
+  EXPECT_TRUE(std::isfinite(r.value));
+  EXPECT_GT(r.value, 0.0);
+  auto c1 = torch::ones({10, 8}, torch::kFloat64), c2 = torch::zeros({10, 8}, torch::kFloat64);
+  auto z = frechet_distance(c1, c2);
+  EXPECT_FALSE(z.failed);
+  EXPECT_NEAR(z.value, 8.0, 1e-12);  // only the mean term survives
+}
+
+TEST(Frechet, NonFiniteFeaturesGiveDefinedFailureValue) {
+  auto x = randn({20, 4}, 5);
+  auto y = x.clone();
+  y[3][1] = std::numeric_limits<double>::quiet_NaN();
+  auto r = frechet_distance(y, x);
+  EXPECT_TRUE(r.failed);
+  EXPECT_TRUE(r.retried);
+  EXPECT_EQ(r.value, 1e10);
+  EXPECT_FALSE(r.note.empty());
+}
+
+TEST(Frechet, BadInputIsAnError) {
+  EXPECT_THROW(frechet_distance(randn({1, 4}, 6), randn({10, 4}, 7)), Error);   // one sample: no covariance
+  EXPECT_THROW(frechet_distance(randn({10, 4}, 6), randn({10, 5}, 7)), Error);  // dimensions differ
+  EXPECT_THROW(frechet_distance(randn({10}, 6), randn({10}, 7)), Error);        // not (N, D)
+  EXPECT_THROW(feature_distance(randn({10, 4}, 6), randn({9, 4}, 7)), Error);
+}
+
+TEST(Frechet, FeatureDistanceHandCase) {
+  auto a = torch::tensor({{0.0, 0.0}, {1.0, 1.0}}, torch::kFloat64);
+  auto b = torch::tensor({{1.0, -2.0}, {1.0, 3.0}}, torch::kFloat64);
+  EXPECT_DOUBLE_EQ(feature_distance(a, b), (3.0 + 2.0) / 2.0);
+}
+
+// ---------------------------------------------------------------- Diversity
+
+TEST(Diversity, RandomPairsHandCases) {
+  // Two samples: every pair is (0,1) or (1,0), distance = L1 between them.
+  auto two = torch::tensor({{0.0, 0.0, 0.0}, {1.0, -2.0, 3.0}}, torch::kFloat64);
+  auto r = diversity_random_pairs(two, 500, 10, 0);
+  EXPECT_DOUBLE_EQ(r.mean, 6.0);
+  EXPECT_DOUBLE_EQ(r.std, 0.0);
+  ASSERT_EQ(r.per_group.size(), 10u);
+  // Identical samples: 0.
+  EXPECT_DOUBLE_EQ(diversity_random_pairs(torch::ones({50, 4}), 100, 3, 1).mean, 0.0);
+}
+
+TEST(Diversity, RandomPairsDeterministicAndSpread) {
+  auto x = randn({200, 16}, 8);
+  auto a = diversity_random_pairs(x, 500, 10, 42), b = diversity_random_pairs(x, 500, 10, 42);
+  ASSERT_EQ(a.per_group, b.per_group);
+  auto c = diversity_random_pairs(x, 500, 10, 43);
+  EXPECT_NE(a.per_group, c.per_group);
+  EXPECT_GT(a.std, 0.0);
+  // E|X−Y| per dim for X, Y ~ N(0,1) is 2/√π: 16 dims → ≈ 18.05.
+  EXPECT_NEAR(a.mean, 16 * 2 / std::sqrt(M_PI), 1.0);
+}
+
+TEST(Diversity, PublishedBatchPairing) {
+  std::vector<torch::Tensor> batches = {torch::zeros({2, 2}), torch::ones({2, 2}), torch::full({2, 2}, 3.0)};
+  // perm (2, 0, 1): rows pair batch0↔batch2 (6), batch1↔batch0 (2), batch2↔batch1 (4) → mean 4.
+  EXPECT_DOUBLE_EQ(diversity_batch_pairs(batches, std::vector<int64_t>{2, 0, 1}), 4.0);
+  EXPECT_DOUBLE_EQ(diversity_batch_pairs(batches, std::vector<int64_t>{0, 1, 2}), 0.0);  // self pairs
+  EXPECT_THROW(diversity_batch_pairs(batches, std::vector<int64_t>{0, 0, 1}), Error);
+  std::vector<torch::Tensor> uneven = {torch::zeros({2, 2}), torch::ones({3, 2})};
+  EXPECT_THROW(diversity_batch_pairs(uneven, std::vector<int64_t>{1, 0}, 1), Error);  // 2 rows vs 3 rows
+  EXPECT_THROW(diversity_random_pairs(torch::zeros({1, 3})), Error);
+}
+
+// ---------------------------------------------------------------- Beat Consistency
+
+TEST(BeatConsistency, MotionBeatsFollowTheSeedRules) {
+  // Seed §5 example: 0.11, 0.1, 0.11, 0.1, 0.11 has local minima but drops of 0.01 < threshold.
+  std::vector<double> flat = {0, 0.11, 0.11, 0.10, 0.11, 0.10, 0.11, 0.11};
+  EXPECT_TRUE(motion_beat_frames(flat, 0.03).empty());
+  EXPECT_EQ(motion_beat_frames(flat, 0.005), (std::vector<int64_t>{3, 5}));
+  // Frame 1 is never a beat (the curve starts with the prepended 0); the last frame neither.
+  std::vector<double> c = {0, 0.5, 0.9, 0.2, 0.3, 0.29, 0.8, 0.1};
+  EXPECT_EQ(motion_beat_frames(c, 0.03), (std::vector<int64_t>{3, 5}));  // 0.29: drops 0.01 / 0.51
+  EXPECT_EQ(motion_beat_frames(c, 0.6), (std::vector<int64_t>{3}));
+  // Frame 1 is never a beat even when it is a minimum; frame T−1 neither (no right neighbour).
+  EXPECT_TRUE(motion_beat_frames(std::vector<double>{0.9, 0.1, 0.9, 0.9, 0.2}, 0.03).empty());
+}
+
+TEST(BeatConsistency, AlignmentAndAggregation) {
+  const double s = 0.1;
+  EXPECT_DOUBLE_EQ(beat_alignment_sum({1.0}, {1.0}, s), 1.0);
+  EXPECT_NEAR(beat_alignment_sum({1.0, 2.0}, {1.1, 5.0}, s), std::exp(-0.5) + std::exp(-0.81 / 0.02), 1e-12);
+  BeatAccumulator acc;
+  EXPECT_FALSE(acc.add({0.5}, {}, s));     // no motion beat: skipped
+  EXPECT_FALSE(acc.add({}, {0.5}, s));     // no onset: skipped (the published code would divide by 0)
+  EXPECT_FALSE(acc.defined());
+  EXPECT_EQ(acc.value(), 0.0);
+  EXPECT_TRUE(acc.add({0.5, 1.5}, {0.5}, s));
+  EXPECT_TRUE(acc.add({1.0}, {1.0}, s));
+  EXPECT_EQ(acc.onsets, 3);
+  EXPECT_EQ(acc.samples, 2);
+  EXPECT_EQ(acc.skipped_no_motion_beat, 1);
+  EXPECT_EQ(acc.skipped_no_onset, 1);
+  EXPECT_NEAR(acc.value(), (1.0 + std::exp(-1.0 / 0.02) + 1.0) / 3.0, 1e-12);
+}
+
+TEST(BeatConsistency, StillMotionHasNoBeatsAndNoNaN) {
+  const auto& sk = ted_expressive();
+  auto still = torch::zeros({2, 34, sk.pose_dim()});
+  auto rate = angle_change_rate(still, sk, true);
+  ASSERT_EQ(rate.sizes(), (std::vector<int64_t>{2, 34}));
+  EXPECT_EQ(rate.abs().max().item<double>(), 0.0);
+  BeatAccumulator acc;
+  accumulate_bc(still, {{0.5, 1.0}, {0.2}}, sk, BeatOptions{}, acc);
+  EXPECT_EQ(acc.skipped_no_motion_beat, 2);
+  EXPECT_EQ(acc.value(), 0.0);
+  EXPECT_THROW(angle_change_rate(torch::zeros({2, 34, 27}), sk, true), Error);
+  EXPECT_THROW(accumulate_bc(still, {{0.5}}, sk, BeatOptions{}, acc), Error);  // onset lists ≠ batch
+}
+
+// Synthetic motion: the right forearm and hand swing rigidly about the elbow's hinge axis
+// (normalize(m20 × m21), bones 20 = upper arm, 21 = forearm), so only the elbow angle (20, 21) changes,
+// by exactly the swing angle. The swing is a cosine ease between turning points placed half a frame before
+// a frame: the angle is symmetric about each turning point, so the change rate is exactly 0 on the frame
+// after it and that frame is a motion beat. Before the first / after the last turning point it holds still.
+// Returns (T, 126) normalized direction vectors (minus the mean, like generator output).
+torch::Tensor swinging_motion(const std::vector<double>& turns, int64_t T, const Skeleton& sk, double amplitude = 0.5) {
+  auto mean = torch::tensor(sk.mean_dir_vec, torch::kFloat64).view({-1, 3});
+  auto axis = torch::cross(mean[20], mean[21], 0);
+  axis = axis / axis.norm();
+  std::vector<double> alpha(static_cast<size_t>(T));
+  for (int64_t t = 0; t < T; ++t) {
+    const double x = double(t);
+    double a;
+    if (x <= turns.front()) {
+      a = 1.0;
+    } else if (x >= turns.back()) {
+      a = (turns.size() % 2 == 1) ? 1.0 : -1.0;
+    } else {
+      size_t k = 0;
+      while (turns[k + 1] <= x) ++k;
+      const double u = (x - turns[k]) / (turns[k + 1] - turns[k]);
+      a = (k % 2 == 0 ? 1.0 : -1.0) * std::cos(M_PI * u);
+    }
+    alpha[size_t(t)] = amplitude * (1.0 + a);  // in [0, 2·amplitude]: the elbow only opens further
+  }
+  std::vector<torch::Tensor> frames;
+  for (int64_t t = 0; t < T; ++t) {
+    // Rodrigues rotation of the forearm and hand bones by alpha about the hinge axis.
+    const double c = std::cos(alpha[size_t(t)]), s = std::sin(alpha[size_t(t)]);
+    auto f = mean.clone();
+    auto rows = f.slice(0, 21, 37);
+    auto k = axis.unsqueeze(0).expand_as(rows);
+    auto kxv = torch::cross(k, rows, 1);
+    auto kdv = (rows * k).sum(1, true);
+    f.slice(0, 21, 37).copy_(rows * c + kxv * s + k * kdv * (1 - c));
+    frames.push_back((f - mean).reshape({-1}));
+  }
+  return torch::stack(frames);
+}
+
+TEST(BeatConsistency, SyntheticMotionBeatsAtTurningPoints) {
+  const auto& sk = ted_expressive();
+  auto motion = swinging_motion({2.5, 10.5, 18.5, 26.5, 34.5}, 34, sk);
+  auto rate = angle_change_rate(motion.unsqueeze(0), sk, true)[0];
+  EXPECT_EQ(motion_beat_frames(rate, 0.03), (std::vector<int64_t>{11, 19, 27}));
+  // Onsets at the beats score 1; onsets half-way between beats score far lower.
+  BeatAccumulator on, off;
+  accumulate_bc(motion.unsqueeze(0), {{11 / 15.0, 19 / 15.0, 27 / 15.0}}, sk, BeatOptions{}, on);
+  accumulate_bc(motion.unsqueeze(0), {{15 / 15.0, 23 / 15.0, 31 / 15.0}}, sk, BeatOptions{}, off);
+  EXPECT_NEAR(on.value(), 1.0, 1e-12);
+  EXPECT_LT(off.value(), 0.2);
+  EXPECT_EQ(on.motion_beats, 3);
+}
+
+TEST(BeatConsistency, SweepWritesCsvAndPng) {
+  const auto& sk = ted_expressive();
+  auto motion = swinging_motion({2.5, 10.5, 18.5, 26.5, 34.5}, 34, sk).unsqueeze(0);
+  BeatSweep sweep;
+  sweep.add(motion, {{11 / 15.0, 20 / 15.0}}, sk);
+  ASSERT_EQ(sweep.points().size(), 30u);
+  EXPECT_NEAR(sweep.points().front().threshold, 0.01, 1e-15);
+  EXPECT_NEAR(sweep.points().back().threshold, 0.30, 1e-15);
+  for (const auto& p : sweep.points()) {
+    EXPECT_TRUE(std::isfinite(p.with_mean.value()));
+    EXPECT_TRUE(std::isfinite(p.without_mean.value()));
+  }
+  auto dir = test::temp_dir("eval_sweep");
+  write_sweep_csv(dir + "/bc_sweep.csv", sweep.points());
+  write_sweep_png(dir + "/bc_sweep.png", sweep.points());
+  std::ifstream csv(dir + "/bc_sweep.csv");
+  std::string line;
+  int lines = 0;
+  std::getline(csv, line);
+  EXPECT_EQ(line.rfind("threshold,bc_with_mean,bc_without_mean", 0), 0u);
+  while (std::getline(csv, line)) ++lines;
+  EXPECT_EQ(lines, 30);
+  std::ifstream png(dir + "/bc_sweep.png", std::ios::binary);
+  char sig[8] = {};
+  png.read(sig, 8);
+  EXPECT_EQ(std::string(sig + 1, 3), "PNG");
+  EXPECT_GT(std::filesystem::file_size(dir + "/bc_sweep.png"), 5000u);
+  std::filesystem::remove_all(dir);
+}
+
+// ---------------------------------------------------------------- parity fixtures
+
+void run_fixture(const std::string& name, void (*fn)(const parity::Fixture&, parity::Report&)) {
+  auto f = parity::load_fixture(test::shared_dir() + "/parity/" + name + ".safetensors");
+  parity::Report r(name);
+  fn(f, r);
+  ASSERT_FALSE(r.lines().empty());
+  for (const auto& l : r.lines())
+    EXPECT_TRUE(l.pass) << name << " " << l.output << ": max|diff| " << l.max_abs << " > tol " << l.tol << " "
+                        << l.note;
+}
+
+TEST(EvalParity, Frechet) {
+  HA2G_REQUIRE_SHARED("parity/frechet.safetensors");
+  run_fixture("frechet", parity::check_frechet);
+}
+TEST(EvalParity, Diversity) {
+  HA2G_REQUIRE_SHARED("parity/diversity.safetensors");
+  run_fixture("diversity", parity::check_diversity);
+}
+TEST(EvalParity, BcMotion) {
+  HA2G_REQUIRE_SHARED("parity/bc_motion.safetensors");
+  run_fixture("bc_motion", parity::check_bc_motion);
+}
+
+}  // namespace
