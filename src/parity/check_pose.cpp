@@ -1,5 +1,6 @@
 // Parity checkers for skeleton conversions (pose_convert) and the dataset window filters (motion_filter).
 #include "parity/checks.h"
+#include "data/filters.h"
 #include "skeleton/skeleton.h"
 
 namespace ha2g::parity {
@@ -24,6 +25,27 @@ void check_pose_convert(const Fixture& f, Report& r) {
   r.check_out(f, "spec_len", got, 0);
 }
 
-void check_motion_filter(const Fixture&, Report& r) { r.skip("motion_filter"); }
+// The published MotionPreprocessor verdicts on keypoint windows, plus the statistics behind them.
+void check_motion_filter(const Fixture& f, Report& r) {
+  const Skeleton& sk = skeleton_by_name(f.file.meta("dataset", "ted_expressive"));
+  data::WindowFilterOptions opt;
+  auto th = f.config.value("thresholds", nlohmann::json::object());
+  opt.pose_diff_mean = th.value("pose_diff_mean", opt.pose_diff_mean);
+  opt.spine_max_deg = th.value("spine_max_deg", opt.spine_max_deg);
+  opt.spine_mean_deg = th.value("spine_mean_deg", opt.spine_mean_deg);
+  opt.wrist_var = th.value("wrist_var", opt.wrist_var);
+  const auto windows = f.in("windows");
+  const int64_t n = windows.size(0);
+  auto verdict = torch::empty({n}, torch::kInt64);
+  auto diag = torch::empty({n, 5}, torch::kFloat64);
+  for (int64_t i = 0; i < n; ++i) {
+    data::WindowDiagnostics d;
+    verdict[i] = int64_t(data::filter_window(windows[i], sk.mean_pose, sk, opt, &d));
+    const double row[5] = {d.pose_diff, d.spine_max_deg, d.spine_mean_deg, d.wrist_var_left, d.wrist_var_right};
+    for (int k = 0; k < 5; ++k) diag[i][k] = row[k];
+  }
+  r.check_out(f, "verdict", verdict, 0);
+  r.check_out(f, "diagnostics", diag, 1e-9);
+}
 
 }  // namespace ha2g::parity

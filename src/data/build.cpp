@@ -1,0 +1,459 @@
+// Dataset builder: clips → filtered 42-frame windows in the LMDB store (see build.h).
+#include "data/build.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "audio/resample.h"
+#include "audio/wav.h"
+#include "common/atomic_file.h"
+#include "common/error.h"
+#include "common/progress.h"
+#include "data/clip_io.h"
+#include "io/npy.h"
+
+namespace ha2g::data {
+namespace fs = std::filesystem;
+
+// ---------------------------------------------------------------------------------------------- manifest
+
+std::vector<ClipSpec> read_manifest(const std::string& dir) {
+  const std::string path = (fs::path(dir) / "clips.jsonl").string();
+  require(fs::is_regular_file(path), path, "clip manifest not found (a dataset build needs DIR/clips.jsonl)");
+  std::ifstream in(path);
+  require(bool(in), path, "cannot read");
+  std::vector<ClipSpec> clips;
+  std::set<std::string> names;
+  std::string line;
+  int64_t lineno = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::string where = path + ":" + std::to_string(lineno);
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(line);
+    } catch (const std::exception&) {
+      fail(where, "not a JSON object");
+    }
+    require(j.is_object(), where, "not a JSON object");
+    auto str = [&](const char* k, bool required) -> std::string {
+      if (!j.contains(k)) {
+        require(!required, where, std::string("missing \"") + k + "\"");
+        return "";
+      }
+      require(j[k].is_string() && !j[k].get<std::string>().empty(), where, std::string("\"") + k + "\" must be a non-empty string");
+      return j[k].get<std::string>();
+    };
+    ClipSpec c;
+    c.line = lineno;
+    c.name = str("name", true);
+    c.audio = str("audio", true);
+    c.keypoints = str("keypoints", true);
+    c.video = str("video", false);
+    if (c.video.empty()) c.video = c.name;
+    c.speaker = str("speaker", false);
+    if (c.speaker.empty()) c.speaker = c.video;
+    require(j.contains("fps") && j["fps"].is_number(), where, "missing numeric \"fps\" (keypoint frame rate)");
+    c.fps = j["fps"].get<double>();
+    require(std::isfinite(c.fps) && c.fps > 0 && c.fps <= 1000, where, "\"fps\" must be in (0, 1000]");
+    require(j.contains("words"), where, "missing \"words\" (a TextGrid/JSON/TSV file or an inline array)");
+    if (j["words"].is_string()) {
+      c.words_file = j["words"].get<std::string>();
+    } else {
+      require(j["words"].is_array(), where, "\"words\" must be a file name or an array of [word, start, end]");
+      c.inline_words = true;
+      for (const auto& w : j["words"]) {
+        require(w.is_array() && w.size() == 3 && w[0].is_string() && w[1].is_number() && w[2].is_number(), where,
+                "inline words must be [word, start, end]");
+        c.words.push_back({w[0].get<std::string>(), w[1].get<double>(), w[2].get<double>()});
+      }
+    }
+    require(names.insert(c.name).second, where, "duplicate clip name '" + c.name + "'");
+    clips.push_back(std::move(c));
+  }
+  require(!clips.empty(), path, "manifest lists no clips");
+  return clips;
+}
+
+void write_manifest(const std::string& dir, const std::vector<ClipSpec>& clips) {
+  write_file_atomic((fs::path(dir) / "clips.jsonl").string(), [&](std::ostream& o) {
+    for (const auto& c : clips) {
+      nlohmann::json j{{"name", c.name}, {"audio", c.audio}, {"keypoints", c.keypoints}, {"fps", c.fps},
+                       {"video", c.video}, {"speaker", c.speaker}};
+      if (c.inline_words) {
+        nlohmann::json w = nlohmann::json::array();
+        for (const auto& x : c.words) w.push_back({x.text, x.start, x.end});
+        j["words"] = w;
+      } else {
+        j["words"] = c.words_file;
+      }
+      o << j.dump() << "\n";
+    }
+  });
+}
+
+// ---------------------------------------------------------------------------------------------- pieces
+
+int64_t num_windows(int64_t n_frames, int64_t window, int64_t stride) {
+  if (n_frames < window) return 0;
+  return (n_frames - window) / stride + 1;
+}
+
+int split_of_clip(int64_t clip_index, const BuildOptions& opt) {
+  const int64_t r = clip_index % opt.split_modulus;
+  if (r == opt.val_remainder) return 1;
+  if (r == opt.test_remainder) return 2;
+  return 0;
+}
+
+std::vector<WindowRecord::Word> words_in_range(const std::vector<WindowRecord::Word>& words, double t0, double t1) {
+  std::vector<WindowRecord::Word> out;
+  for (const auto& w : words) {
+    if (w.end <= t0) continue;
+    if (w.start >= t1) break;
+    out.push_back(w);
+  }
+  return out;
+}
+
+torch::Tensor slice_symmetric(const torch::Tensor& x, int64_t start, int64_t len) {
+  const int64_t n = x.size(-1);
+  require(n > 0 && start >= 0, "slice", "empty signal");
+  if (start + len <= n) return x.narrow(-1, start, len).contiguous();
+  std::vector<int64_t> idx(static_cast<size_t>(len));
+  for (int64_t i = 0; i < len; ++i) {
+    int64_t p = start + i, m = p % (2 * n);
+    idx[size_t(i)] = m < n ? m : 2 * n - 1 - m;
+  }
+  return x.index_select(-1, torch::tensor(idx, torch::kInt64)).contiguous();
+}
+
+StatsAccumulator::StatsAccumulator(const Skeleton& sk)
+    : sk_(sk),
+      pose_sum_(size_t(3 * sk.n_joints), 0.0),
+      dir_sum_(size_t(sk.pose_dim()), 0.0),
+      a_sum_(sk.angle_pairs.size(), 0.0),
+      a_sq_(sk.angle_pairs.size(), 0.0),
+      a_change_(sk.angle_pairs.size(), 0.0) {}
+
+void StatsAccumulator::add_frames(const torch::Tensor& kp0) {
+  auto kp = kp0.to(torch::kFloat32).reshape({-1, sk_.n_joints, 3});
+  auto ok = torch::isfinite(kp).flatten(1).all(1);
+  kp = kp.index({ok});
+  if (kp.size(0) == 0) return;
+  // Sums in float64; the published means are numpy means over float32 arrays.
+  auto ps = kp.to(torch::kFloat64).sum(0).flatten();
+  auto ds = keypoints_to_dir_vec(kp, sk_).to(torch::kFloat64).sum(0).flatten();
+  for (size_t i = 0; i < pose_sum_.size(); ++i) pose_sum_[i] += ps[int64_t(i)].item<double>();
+  for (size_t i = 0; i < dir_sum_.size(); ++i) dir_sum_[i] += ds[int64_t(i)].item<double>();
+  frames_ += kp.size(0);
+}
+
+void StatsAccumulator::add_window(const torch::Tensor& kp) {
+  auto dv = keypoints_to_dir_vec(kp.to(torch::kFloat32), sk_).flatten(1);  // (34, 3B)
+  auto a = joint_angles(dv, sk_, 0.0).to(torch::kFloat64).contiguous();   // (34, P)
+  const int64_t n = a.size(0), P = a.size(1);
+  const double* p = a.data_ptr<double>();
+  for (int64_t f = 0; f < n; ++f)
+    for (int64_t k = 0; k < P; ++k) {
+      double v = p[f * P + k];
+      a_sum_[size_t(k)] += v;
+      a_sq_[size_t(k)] += v * v;
+      if (f > 0) a_change_[size_t(k)] += std::abs(v - p[(f - 1) * P + k]);
+    }
+  angle_frames_ += n;
+  change_n_ += n - 1;
+  ++windows_;
+}
+
+Statistics StatsAccumulator::finish() const {
+  require(frames_ > 0, "statistics", "the training split has no usable frames");
+  Statistics s;
+  for (double v : pose_sum_) s.mean_pose.push_back(v / double(frames_));
+  for (double v : dir_sum_) s.mean_dir_vec.push_back(v / double(frames_));
+  for (size_t k = 0; k < a_sum_.size(); ++k) {
+    if (angle_frames_ == 0) {
+      s.avg_angle.push_back(0);
+      s.var_angle.push_back(0);
+      s.change_angle.push_back(0);
+      continue;
+    }
+    double m = a_sum_[k] / double(angle_frames_);
+    s.avg_angle.push_back(m);
+    s.var_angle.push_back(std::max(0.0, a_sq_[k] / double(angle_frames_) - m * m));
+    s.change_angle.push_back(change_n_ > 0 ? a_change_[k] / double(change_n_) : 0.0);
+  }
+  s.n_frames = frames_;
+  s.n_windows = windows_;
+  return s;
+}
+
+// ---------------------------------------------------------------------------------------------- build
+
+namespace {
+
+struct PlannedWindow {
+  int64_t start = 0;
+  std::vector<WindowRecord::Word> words;
+};
+
+struct PlannedClip {
+  size_t spec = 0;
+  int64_t n_frames = 0;
+  int split = 0;
+  int64_t clip_index = 0;
+  std::vector<PlannedWindow> windows;
+};
+
+torch::Tensor load_keypoints(const ClipSpec& c, const std::string& dir, const Skeleton*& sk, const BuildOptions& opt) {
+  const std::string path = (fs::path(dir) / c.keypoints).string();
+  auto t = load_npy(path);
+  require(t.is_floating_point(), path, "keypoints must be floating point");
+  t = t.to(torch::kFloat32);
+  if (t.dim() == 2 && t.size(1) % 3 == 0) t = t.reshape({t.size(0), t.size(1) / 3, 3});
+  require(t.dim() == 3 && t.size(2) == 3, path, "keypoints must be (frames, joints, 3), got " + shape_str(t.sizes().vec()));
+  if (!sk) {
+    try {
+      sk = opt.skeleton.empty() ? &skeleton_for_joints(t.size(1)) : &skeleton_by_name(opt.skeleton);
+    } catch (const Error& e) {
+      fail(path, e.detail());
+    }
+  }
+  require(t.size(1) == sk->n_joints, path,
+          "has " + std::to_string(t.size(1)) + " joints, the dataset's skeleton " + sk->name + " has " +
+              std::to_string(sk->n_joints));
+  require(t.size(0) > 0, path, "no frames");
+  return t.contiguous();
+}
+
+std::vector<WindowRecord::Word> clip_words(const ClipSpec& c, const std::string& dir) {
+  std::vector<WindowRecord::Word> w;
+  if (c.inline_words) {
+    w = c.words;
+    for (auto& x : w) x.text = normalize_word(x.text);
+  } else {
+    w = load_words_file((fs::path(dir) / c.words_file).string());
+  }
+  const std::string where = c.inline_words ? "clip " + c.name : (fs::path(dir) / c.words_file).string();
+  std::vector<WindowRecord::Word> out;
+  for (auto& x : w) {
+    require(std::isfinite(x.start) && std::isfinite(x.end) && x.end >= x.start, where,
+            "word '" + x.text + "' has bad times");
+    if (!x.text.empty()) out.push_back(std::move(x));
+  }
+  // get_words_in_time_range stops at the first word after the window: keep the list in time order.
+  std::stable_sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.start < b.start; });
+  return out;
+}
+
+torch::Tensor normalize_dir_vec_with(const torch::Tensor& dv, const std::vector<double>& mean) {
+  return (dv.to(torch::kFloat64) - torch::tensor(mean, torch::kFloat64)).to(torch::kFloat32).contiguous();
+}
+
+void count(nlohmann::json& j, const std::string& key, int64_t n = 1) {
+  j[key] = j.value(key, int64_t(0)) + n;
+}
+
+}  // namespace
+
+nlohmann::json build_dataset(const std::string& clips_dir, const std::string& out_dir, const BuildOptions& opt) {
+  const auto specs = read_manifest(clips_dir);
+  const WindowGeometry& g = opt.geometry;
+  require(opt.normalize_with == "skeleton" || opt.normalize_with == "dataset", "--normalize-with",
+          "must be 'skeleton' or 'dataset'");
+  require(opt.split_modulus > 0, "split", "modulus must be positive");
+  const Resampler resampler = parse_resampler(opt.resampler, "--resampler");
+  const Skeleton* sk = nullptr;
+
+  nlohmann::json report{{"clips", {{"total", int64_t(specs.size())}}},
+                        {"windows", {{"total", 0}}},
+                        {"rejected_clips", nlohmann::json::object()},
+                        {"rejected_windows", nlohmann::json::object()}};
+  std::map<std::string, int64_t> clip_counter;  // clip index within its video
+
+  // Pass A: raw keypoints → clip filters and the mean pose / dir vec of the training clips.
+  std::vector<int> clip_ok(specs.size(), 0), clip_split(specs.size(), 0);
+  std::vector<int64_t> clip_idx(specs.size(), 0);
+  std::unique_ptr<StatsAccumulator> acc;
+  {
+    Progress prog("scan clips", int64_t(specs.size()), opt.progress);
+    for (size_t i = 0; i < specs.size(); ++i) {
+      const auto& c = specs[i];
+      clip_idx[i] = clip_counter[c.video]++;
+      clip_split[i] = split_of_clip(clip_idx[i], opt);
+      auto kp = load_keypoints(c, clips_dir, sk, opt);
+      if (!acc) acc = std::make_unique<StatsAccumulator>(*sk);
+      ClipVerdict v = filter_clip(kp, c.fps, *sk, opt.clip_filter);
+      if (v != ClipVerdict::kPass) {
+        count(report["rejected_clips"], clip_verdict_name(v));
+      } else {
+        clip_ok[i] = 1;
+        if (clip_split[i] == 0) acc->add_frames(kp);
+      }
+      prog.step();
+    }
+    prog.finish();
+  }
+  DatasetMeta meta;
+  meta.skeleton = sk->name;
+  meta.geometry = g;
+  if (opt.normalize_with == "dataset") {
+    Statistics s = acc->finish();  // Error when no training frames
+    meta.norm_mean_dir_vec = s.mean_dir_vec;
+    meta.norm_mean_pose = s.mean_pose;
+  } else {
+    meta.norm_mean_dir_vec = sk->mean_dir_vec;
+    meta.norm_mean_pose = sk->mean_pose;
+  }
+
+  // Pass B: resample, audio length check, windows, word and motion filters. Only window plans are kept;
+  // the vocabulary (train, then val, then test) must be complete before records are written.
+  std::vector<PlannedClip> plan;
+  std::array<int64_t, kNumSplits> window_counts{0, 0, 0};
+  {
+    Progress prog("filter windows", int64_t(specs.size()), opt.progress);
+    for (size_t i = 0; i < specs.size(); ++i) {
+      prog.step();
+      if (!clip_ok[i]) continue;
+      const auto& c = specs[i];
+      auto raw = load_keypoints(c, clips_dir, sk, opt);
+      const double duration = double(raw.size(0)) / c.fps;
+      auto kp = resample_pose_seq(raw, duration, g.fps);
+      const int64_t K = kp.size(0);
+      const int64_t n_audio = int64_t(load_clip_audio((fs::path(clips_dir) / c.audio).string(), g.sample_rate,
+                                                      resampler, false).size());
+      const int64_t spec_len = 1 + n_audio / 512;
+      const int64_t expected = spectrogram_length_from_motion_length(K, g.fps);
+      if (std::abs(spec_len - expected) > opt.max_spec_mismatch) {
+        count(report["rejected_clips"], "audio length mismatch");
+        continue;
+      }
+      auto words = clip_words(c, clips_dir);
+      if (words.empty()) {
+        count(report["rejected_clips"], "no words");
+        continue;
+      }
+      PlannedClip pc;
+      pc.spec = i;
+      pc.split = clip_split[i];
+      pc.clip_index = clip_idx[i];
+      const int64_t nw = num_windows(K, g.window_frames, g.stride);
+      pc.n_frames = K;
+      count(report["windows"], "total", nw);
+      for (int64_t w = 0; w < nw; ++w) {
+        const int64_t s = w * g.stride, e = s + g.window_frames;
+        auto sw = words_in_range(words, double(s) / g.fps, double(e) / g.fps);
+        if (int64_t(sw.size()) < opt.window_filter.min_words) {
+          count(report["rejected_windows"], "no words");
+          continue;
+        }
+        auto win = kp.narrow(0, s, g.window_frames);
+        if (!torch::isfinite(win).all().item<bool>()) {
+          count(report["rejected_windows"], "missing joints");
+          continue;
+        }
+        WindowVerdict v = filter_window(win, meta.norm_mean_pose, *sk, opt.window_filter);
+        if (v != WindowVerdict::kPass) {
+          count(report["rejected_windows"], verdict_name(v));
+          continue;
+        }
+        if (pc.split == 0) acc->add_window(win.narrow(0, 0, g.n_poses));
+        pc.windows.push_back({s, std::move(sw)});
+      }
+      window_counts[size_t(pc.split)] += int64_t(pc.windows.size());
+      if (!pc.windows.empty()) plan.push_back(std::move(pc));
+    }
+    prog.finish();
+  }
+  require(window_counts[0] > 0, clips_dir,
+          "no training window passed the filters (report: " + report.dump() + ")");
+  for (int sp = 0; sp < kNumSplits; ++sp)
+    for (const auto& pc : plan)
+      if (pc.split == sp)
+        for (const auto& w : pc.windows) {
+          for (const auto& x : w.words) meta.words.add(x.text);
+          if (sp == 0) meta.speakers.add(specs[pc.spec].speaker);
+        }
+  meta.stats = acc->finish();
+
+  // Pass C: audio, whole-clip log-mel and the records, in split order.
+  DatasetWriter writer(out_dir, opt.overwrite, opt.map_size_bytes);
+  {
+    Progress prog("write records", window_counts[0] + window_counts[1] + window_counts[2], opt.progress);
+    for (int sp = 0; sp < kNumSplits; ++sp)
+      for (const auto& pc : plan) {
+        if (pc.split != sp) continue;
+        const auto& c = specs[pc.spec];
+        auto raw = load_keypoints(c, clips_dir, sk, opt);
+        auto kp = resample_pose_seq(raw, double(raw.size(0)) / c.fps, g.fps);
+        auto dv = normalize_dir_vec_with(keypoints_to_dir_vec(kp, *sk).flatten(1), meta.norm_mean_dir_vec);
+        auto audio_v = load_clip_audio((fs::path(clips_dir) / c.audio).string(), g.sample_rate, resampler,
+                                       opt.audio_float16);
+        auto audio = torch::from_blob(audio_v.data(), {int64_t(audio_v.size())}, torch::kFloat32).clone();
+        auto mel = clip_log_mel(audio_v, g.sample_rate, g.n_mels);  // (128, S) float16
+        const int64_t S = mel.size(1), NA = audio.size(0), K = pc.n_frames;
+        auto audio_store = opt.audio_float16 ? audio.to(torch::kFloat16) : audio;
+        for (const auto& w : pc.windows) {
+          WindowRecord r;
+          r.dir_vec = dv.narrow(0, w.start, g.window_frames).contiguous();
+          r.keypoints = kp.narrow(0, w.start, g.window_frames).contiguous();
+          // Spectrogram / audio slices start proportionally to the frame index (published builder).
+          const int64_t ms = int64_t(std::floor(double(w.start) / double(K) * double(S)));
+          const int64_t as = int64_t(std::floor(double(w.start) / double(K) * double(NA)));
+          r.mel = slice_symmetric(mel, ms, g.window_spec);
+          r.audio = slice_symmetric(audio_store, as, g.window_audio);
+          r.vid = c.video;
+          r.clip = c.name;
+          r.clip_index = pc.clip_index;
+          r.start_frame = w.start;
+          r.end_frame = w.start + g.window_frames;
+          r.start_time = double(w.start) / g.fps;
+          r.end_time = double(w.start + g.window_frames) / g.fps;
+          r.words = w.words;
+          const double sample_end = r.start_time + (r.end_time - r.start_time) * double(g.n_poses) / double(g.window_frames);
+          r.word_slots = word_slots(r.words, r.start_time, (sample_end - r.start_time) / double(g.n_poses), g.n_poses,
+                                    meta.words);
+          r.speaker = meta.speakers.index(c.speaker);
+          writer.add(sp, r);
+          prog.step();
+        }
+      }
+    prog.finish();
+  }
+  nlohmann::json per_split;
+  for (int sp = 0; sp < kNumSplits; ++sp) per_split[kSplitNames[sp]] = window_counts[size_t(sp)];
+  report["windows"]["stored"] = per_split;
+  int64_t clips_used[kNumSplits] = {0, 0, 0};
+  for (const auto& pc : plan) ++clips_used[pc.split];
+  report["clips"]["used"] = {{"train", clips_used[0]}, {"val", clips_used[1]}, {"test", clips_used[2]}};
+  report["filters_applied"] = {
+      {"clip", opt.clip_filter.enabled ? nlohmann::json{"min duration", "missing joints", "still (wrist variance)",
+                                                        "audio length mismatch", "no words"}
+                                       : nlohmann::json{"audio length mismatch", "no words"}},
+      {"window", opt.window_filter.enabled ? nlohmann::json{"words >= 2", "missing joints", "pose", "spine angle", "motion"}
+                                           : nlohmann::json{"words >= 2", "missing joints"}},
+      {"not_applicable", {"people count", "back-facing", "sideways", "shoulder width", "still picture (pixels)"}}};
+  report["options"] = {{"normalize_with", opt.normalize_with},
+                       {"audio_float16", opt.audio_float16},
+                       {"resampler", opt.resampler},
+                       {"window_filter", {{"pose_diff_mean", opt.window_filter.pose_diff_mean},
+                                          {"spine_max_deg", opt.window_filter.spine_max_deg},
+                                          {"spine_mean_deg", opt.window_filter.spine_mean_deg},
+                                          {"wrist_var", opt.window_filter.wrist_var},
+                                          {"min_words", opt.window_filter.min_words},
+                                          {"enabled", opt.window_filter.enabled}}},
+                       {"clip_filter", {{"min_duration_s", opt.clip_filter.min_duration_s},
+                                        {"max_missing_ratio", opt.clip_filter.max_missing_ratio},
+                                        {"still_wrist_var", opt.clip_filter.still_wrist_var},
+                                        {"enabled", opt.clip_filter.enabled}}}};
+  meta.build_report = report;
+  writer.finish(meta);
+  return report;
+}
+
+}  // namespace ha2g::data

@@ -1,0 +1,54 @@
+// Adapters from the dataset builder to the audio and text front-ends (see clip_io.h).
+#include "data/clip_io.h"
+
+#include <cctype>
+
+#include "audio/features.h"
+#include "audio/wav.h"
+#include "common/error.h"
+#if __has_include("text/words.h")
+#include "text/words.h"
+#define HA2G_HAVE_WORDS 1
+#endif
+
+namespace ha2g::data {
+
+std::vector<float> load_clip_audio(const std::string& path, int sample_rate, Resampler r, bool float16) {
+  Audio a = load_audio(path);
+  std::vector<float> mono = downmix_mean(a);
+  if (a.sample_rate != sample_rate) mono = resample(mono, a.sample_rate, sample_rate, r);
+  require(!mono.empty(), path, "no audio samples");
+  if (float16)
+    for (float& v : mono) v = round_to_half(v);
+  return mono;
+}
+
+torch::Tensor clip_log_mel(const std::vector<float>& audio, int sample_rate, int64_t n_mels) {
+  MelOptions o;
+  o.sample_rate = sample_rate;
+  o.n_mels = int(n_mels);
+  o.float16_output = true;
+  return log_mel_db(audio, o).to(torch::kFloat16).contiguous();
+}
+
+std::string normalize_word(const std::string& w) {
+#ifdef HA2G_HAVE_WORDS
+  return ha2g::normalize_word(w);
+#else
+  std::string s = w;
+  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+#endif
+}
+
+std::vector<WindowRecord::Word> load_words_file(const std::string& path) {
+#ifdef HA2G_HAVE_WORDS
+  std::vector<WindowRecord::Word> out;
+  for (const auto& w : load_words(path)) out.push_back({w.word, w.start, w.end});
+  return out;
+#else
+  fail(path, "word files need the text front-end (text/words.h), not in this build; give the words inline");
+#endif
+}
+
+}  // namespace ha2g::data
