@@ -1,0 +1,357 @@
+// librosa 0.8.1 / 0.9.2 spectral features re-implemented step by step (see ALGORITHMS.md §3–§7 of the
+// parity fixtures): every float32 rounding happens where numpy's does, so results match to a few ulps.
+#include "audio/features.h"
+
+#include <c10/util/Half.h>
+
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+#include <limits>
+
+#include "common/error.h"
+
+namespace ha2g {
+namespace {
+
+// numpy.linspace(start, stop, num) with endpoint: i·step + start, last entry exactly `stop`.
+std::vector<double> linspace(double start, double stop, int num) {
+  std::vector<double> y(size_t(std::max(num, 0)));
+  if (num == 1) y[0] = start;
+  if (num <= 1) return y;
+  const double step = (stop - start) / double(num - 1);
+  for (int i = 0; i < num; ++i) y[size_t(i)] = double(i) * step + start;
+  y[size_t(num - 1)] = stop;
+  return y;
+}
+
+// Slaney mel-scale constants as librosa spells them.
+constexpr double kFSp = 200.0 / 3;
+constexpr double kMinLogHz = 1000.0;
+const double kMinLogMel = (kMinLogHz - 0.0) / kFSp;
+const double kLogStep = std::log(6.4) / 27.0;
+
+// float32 log10 of the power values. The references used numpy's AVX512 kernel; a correctly rounded
+// log10 (double, then rounded) is within an ulp of it, which the tolerances allow for.
+inline float log10_f32(float a) { return float(std::log10(double(a))); }
+
+// |z| of a complex64 value as numpy 1.24 computes it on AVX512 CPUs (the fixtures' machine):
+// big · sqrtf(fmaf(r, r, 1)) with r = small / big.
+inline float abs_c64(float re, float im) {
+  float a = std::fabs(re), b = std::fabs(im);
+  float big = std::max(a, b), small = std::min(a, b);
+  if (big == 0.0f) return 0.0f;
+  float r = small / big;
+  return big * std::sqrt(std::fma(r, r, 1.0f));
+}
+
+// Index into the centred signal: numpy 'reflect' (mirror without repeating the edge; periodic with
+// period 2(n−1) when the pad exceeds the signal) or zeros (−1 = a zero sample).
+inline int64_t padded_index(int64_t q, int64_t n, PadMode pad) {
+  if (q >= 0 && q < n) return q;
+  if (pad == PadMode::kZeros) return -1;
+  if (n == 1) return 0;
+  const int64_t period = 2 * (n - 1);
+  int64_t m = q % period;
+  if (m < 0) m += period;
+  return m >= n ? period - m : m;
+}
+
+void check_signal(const float* x, int64_t n, const char* what) {
+  require(n > 0, what, "no audio samples");
+  require(n < (int64_t(1) << 40), what, "input too long");
+  for (int64_t i = 0; i < n; ++i)
+    if (!std::isfinite(x[i])) fail(what, "audio contains NaN or infinite samples");
+}
+
+// |STFT|² frame-major: out[t · K + k], K = 1 + n_fft/2. Windowing and FFT in double, rounding to complex64,
+// then float32 magnitude and square (librosa's float32-input path).
+std::vector<float> power_frames(const float* x, int64_t n, int n_fft, int hop, PadMode pad, int64_t* n_frames) {
+  require(n_fft >= 2 && n_fft % 2 == 0 && n_fft <= (1 << 16), "stft", "n_fft must be even and in [2, 65536]");
+  require(hop >= 1, "stft", "hop_length must be positive");
+  const int64_t T = 1 + n / hop, K = n_fft / 2 + 1, half = n_fft / 2;
+  *n_frames = T;
+  const std::vector<double> w = hann_window_periodic(n_fft);
+  std::vector<float> out(size_t(T * K));
+  const int64_t block = std::max<int64_t>(1, (int64_t(1) << 22) / n_fft);  // ~32 MB of frames at a time
+  for (int64_t t0 = 0; t0 < T; t0 += block) {
+    const int64_t B = std::min(block, T - t0);
+    torch::Tensor frames = torch::empty({B, n_fft}, torch::kFloat64);
+    double* fp = frames.data_ptr<double>();
+    for (int64_t b = 0; b < B; ++b) {
+      const int64_t start = (t0 + b) * hop - half;
+      double* row = fp + b * n_fft;
+      for (int64_t j = 0; j < n_fft; ++j) {
+        int64_t idx = padded_index(start + j, n, pad);
+        row[j] = idx < 0 ? 0.0 : w[size_t(j)] * double(x[idx]);
+      }
+    }
+    torch::Tensor spec = torch::view_as_real(torch::fft::rfft(frames, n_fft, 1)).contiguous();
+    const double* sp = spec.data_ptr<double>();
+    for (int64_t b = 0; b < B; ++b)
+      for (int64_t k = 0; k < K; ++k) {
+        const double* z = sp + (b * K + k) * 2;
+        float m = abs_c64(float(z[0]), float(z[1]));
+        out[size_t((t0 + b) * K + k)] = m * m;
+      }
+  }
+  return out;
+}
+
+// S[i, t] = Σ_k B[i, k] · P[t, k] summed in float32 in k order (each product rounded first), as the
+// reference BLAS did. Zero weights add exact zeros, so only each band's non-zero span is visited.
+torch::Tensor mel_from_power(const std::vector<float>& P, int64_t T, const torch::Tensor& basis) {
+  const int64_t M = basis.size(0), K = basis.size(1);
+  const float* bp = basis.data_ptr<float>();
+  std::vector<int64_t> lo(size_t(M), 0), hi(size_t(M), -1);
+  for (int64_t i = 0; i < M; ++i)
+    for (int64_t k = 0; k < K; ++k)
+      if (bp[i * K + k] != 0.0f) {
+        if (hi[size_t(i)] < 0) lo[size_t(i)] = k;
+        hi[size_t(i)] = k;
+      }
+  torch::Tensor S = torch::zeros({M, T}, torch::kFloat32);
+  float* sp = S.data_ptr<float>();
+  for (int64_t t = 0; t < T; ++t) {
+    const float* pt = P.data() + t * K;
+    for (int64_t i = 0; i < M; ++i) {
+      const float* bi = bp + i * K;
+      float acc = 0.0f;
+      for (int64_t k = lo[size_t(i)]; k <= hi[size_t(i)]; ++k) {
+        float prod = bi[k] * pt[k];
+        acc = acc + prod;
+      }
+      sp[i * T + t] = acc;
+    }
+  }
+  return S;
+}
+
+double resolve_fmax(double fmax, int sr) { return fmax < 0 ? double(sr) / 2 : fmax; }
+
+}  // namespace
+
+float round_to_half(float v) { return float(c10::Half(v)); }
+
+std::vector<double> hann_window_periodic(int n) {
+  require(n >= 0, "window", "negative length");
+  if (n <= 1) return std::vector<double>(size_t(n), 1.0);
+  // scipy general_cosine on linspace(−π, π, n + 1), truncated to n points.
+  std::vector<double> fac = linspace(-M_PI, M_PI, n + 1);
+  std::vector<double> w(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) w[size_t(i)] = (0.0 + 0.5 * 1.0) + 0.5 * std::cos(fac[size_t(i)]);
+  return w;
+}
+
+std::vector<double> fft_frequencies(int sample_rate, int n_fft) {
+  return linspace(0.0, double(sample_rate) / 2, 1 + n_fft / 2);
+}
+
+double hz_to_mel(double hz) {
+  double mel = (hz - 0.0) / kFSp;
+  if (hz >= kMinLogHz) mel = kMinLogMel + std::log(hz / kMinLogHz) / kLogStep;
+  return mel;
+}
+
+double mel_to_hz(double mel) {
+  double hz = 0.0 + kFSp * mel;
+  if (mel >= kMinLogMel) hz = kMinLogHz * std::exp(kLogStep * (mel - kMinLogMel));
+  return hz;
+}
+
+std::vector<double> mel_frequencies(int n, double fmin, double fmax) {
+  std::vector<double> m = linspace(hz_to_mel(fmin), hz_to_mel(fmax), n);
+  for (double& v : m) v = mel_to_hz(v);
+  return m;
+}
+
+torch::Tensor mel_basis(int sample_rate, int n_fft, int n_mels, double fmin, double fmax, bool float64) {
+  require(sample_rate > 0 && n_fft >= 2 && n_mels >= 1 && n_mels <= 4096, "mel_basis", "invalid parameters");
+  fmax = resolve_fmax(fmax, sample_rate);
+  require(fmin >= 0 && fmax > fmin, "mel_basis", "need 0 <= fmin < fmax");
+  const int K = 1 + n_fft / 2;
+  const std::vector<double> fftfreqs = fft_frequencies(sample_rate, n_fft);
+  const std::vector<double> mel_f = mel_frequencies(n_mels + 2, fmin, fmax);
+  torch::Tensor out = torch::zeros({n_mels, K}, float64 ? torch::kFloat64 : torch::kFloat32);
+  for (int i = 0; i < n_mels; ++i) {
+    const double fd0 = mel_f[size_t(i + 1)] - mel_f[size_t(i)];
+    const double fd1 = mel_f[size_t(i + 2)] - mel_f[size_t(i + 1)];
+    const double enorm = 2.0 / (mel_f[size_t(i + 2)] - mel_f[size_t(i)]);
+    for (int k = 0; k < K; ++k) {
+      const double lower = -(mel_f[size_t(i)] - fftfreqs[size_t(k)]) / fd0;
+      const double upper = (mel_f[size_t(i + 2)] - fftfreqs[size_t(k)]) / fd1;
+      const double tri = std::max(0.0, std::min(lower, upper));
+      if (float64)
+        out.data_ptr<double>()[i * K + k] = tri * enorm;
+      else  // weights are stored in float32, then scaled in double and stored again
+        out.data_ptr<float>()[i * K + k] = float(double(float(tri)) * enorm);
+    }
+  }
+  return out;
+}
+
+torch::Tensor stft_power(const float* x, int64_t n, int n_fft, int hop_length, PadMode pad) {
+  check_signal(x, n, "stft");
+  int64_t T = 0;
+  std::vector<float> P = power_frames(x, n, n_fft, hop_length, pad, &T);
+  return torch::from_blob(P.data(), {T, n_fft / 2 + 1}, torch::kFloat32).t().contiguous();
+}
+
+torch::Tensor mel_power(const float* x, int64_t n, const MelOptions& o) {
+  check_signal(x, n, "mel");
+  std::vector<float> xh;
+  if (o.float16_audio) {  // HA2G's dataset path: audio.astype('float16') before the mel
+    xh.resize(size_t(n));
+    for (int64_t i = 0; i < n; ++i) xh[size_t(i)] = round_to_half(x[i]);
+    x = xh.data();
+  }
+  int64_t T = 0;
+  std::vector<float> P = power_frames(x, n, o.n_fft, o.hop_length, o.pad, &T);
+  return mel_from_power(P, T, mel_basis(o.sample_rate, o.n_fft, o.n_mels, o.fmin, o.fmax));
+}
+
+torch::Tensor power_to_db(const torch::Tensor& S0, double ref, double amin, double top_db) {
+  require(amin > 0, "power_to_db", "amin must be positive");
+  torch::Tensor S = S0.to(torch::kFloat32).contiguous();
+  require(S.numel() > 0, "power_to_db", "empty spectrogram");
+  const float* s = S.data_ptr<float>();
+  const int64_t N = S.numel();
+  const float amin32 = float(amin);
+  float smax = -std::numeric_limits<float>::infinity();
+  for (int64_t i = 0; i < N; ++i) smax = std::max(smax, s[i]);
+  const double ref_value = ref < 0 ? double(smax) : ref;
+  const float r32 = float(10.0 * std::log10(std::max(amin, ref_value)));
+  torch::Tensor out = torch::empty_like(S);
+  float* o = out.data_ptr<float>();
+  float lmax = -std::numeric_limits<float>::infinity();
+  for (int64_t i = 0; i < N; ++i) {
+    float a = std::max(amin32, s[i]);
+    float l1 = 10.0f * log10_f32(a);
+    o[i] = l1 - r32;
+    lmax = std::max(lmax, o[i]);
+  }
+  if (top_db >= 0) {
+    const float floor = float(double(lmax) - top_db);
+    for (int64_t i = 0; i < N; ++i) o[i] = std::max(o[i], floor);
+  }
+  return out;
+}
+
+torch::Tensor log_mel_db(const float* x, int64_t n, const MelOptions& o) {
+  torch::Tensor db = power_to_db(mel_power(x, n, o), -1.0, o.amin, o.top_db);
+  if (o.float16_output) db = db.to(torch::kHalf).to(torch::kFloat32);
+  return db;
+}
+
+torch::Tensor onset_strength(const float* x, int64_t n, const OnsetOptions& o) {
+  check_signal(x, n, "onset_strength");
+  MelOptions mo;
+  mo.sample_rate = o.sample_rate;
+  mo.n_fft = o.n_fft;
+  mo.hop_length = o.hop_length;
+  mo.n_mels = o.n_mels;
+  mo.fmax = o.fmax;
+  mo.pad = o.pad;
+  // Absolute dB (ref = 1), floored 80 dB below the clip maximum.
+  torch::Tensor S = power_to_db(mel_power(x, n, mo), 1.0, 1e-10, 80.0);
+  const int64_t B = S.size(0), T = S.size(1);
+  const float* s = S.data_ptr<float>();
+  const int lag = 1;
+  const int64_t shift = lag + o.n_fft / (2 * o.hop_length);  // lag compensation + centring offset
+  torch::Tensor env = torch::zeros({T}, torch::kFloat32);
+  float* e = env.data_ptr<float>();
+  std::vector<float> acc(size_t(std::max<int64_t>(T - lag, 0)), 0.0f);
+  for (int64_t b = 0; b < B; ++b)  // numpy reduces over bands row by row
+    for (int64_t j = 0; j + lag < T; ++j) acc[size_t(j)] += std::max(0.0f, s[b * T + j + lag] - s[b * T + j]);
+  for (int64_t t = shift; t < T; ++t) e[t] = acc[size_t(t - shift)] / float(B);
+  return env;
+}
+
+std::vector<int64_t> onset_frames_from_envelope(const torch::Tensor& env0, const OnsetOptions& o) {
+  torch::Tensor env = env0.to(torch::kFloat32).contiguous().reshape({-1});
+  const int64_t L = env.numel();
+  std::vector<int64_t> peaks;
+  if (L == 0) return peaks;
+  std::vector<float> x(env.data_ptr<float>(), env.data_ptr<float>() + L);
+  // Normalise to [0, 1] with librosa's safe division.
+  float mn = *std::min_element(x.begin(), x.end());
+  for (float& v : x) v = v - mn;
+  float denom = *std::max_element(x.begin(), x.end()) + FLT_MIN;
+  bool any = false;
+  for (float& v : x) {
+    v = v / denom;
+    if (!std::isfinite(v)) return peaks;
+    any = any || v != 0.0f;
+  }
+  if (!any) return peaks;
+  // Peak-picking windows from librosa's defaults (30 ms / 0 ms / 100 ms / 100 ms / 30 ms).
+  const double sr = o.sample_rate, hop = o.hop_length;
+  auto frames_of = [&](double sec, double plus) { return int64_t(std::ceil(std::floor(sec * sr / hop) + plus)); };
+  const int64_t pre_max = frames_of(0.03, 0), post_max = frames_of(0.0, 1), pre_avg = frames_of(0.10, 0),
+                post_avg = frames_of(0.10, 1), wait = frames_of(0.03, 0);
+  const float xmin = *std::min_element(x.begin(), x.end());
+  // scipy maximum_filter1d(size, origin, mode='constant', cval=min): window [n − s1 − origin, n + s2 − origin].
+  auto window = [](int64_t pre, int64_t post, int64_t* a, int64_t* b) {
+    int64_t size = pre + post, s1 = size / 2, s2 = size - s1 - 1;
+    int64_t origin = int64_t(std::ceil(0.5 * double(pre - post)));
+    *a = -s1 - origin;
+    *b = s2 - origin;
+  };
+  int64_t ma, mb, aa, ab;
+  window(pre_max, post_max, &ma, &mb);
+  window(pre_avg, post_avg, &aa, &ab);
+  std::vector<float> mov_max(static_cast<size_t>(L)), mov_avg(static_cast<size_t>(L));
+  for (int64_t i = 0; i < L; ++i) {
+    float m = -std::numeric_limits<float>::infinity();
+    for (int64_t j = i + ma; j <= i + mb; ++j) m = std::max(m, (j < 0 || j >= L) ? xmin : x[size_t(j)]);
+    mov_max[size_t(i)] = m;
+  }
+  // scipy uniform_filter1d(mode='nearest'): running sum in double, divided at each output.
+  const int64_t avg_len = ab - aa + 1;
+  auto near = [&](int64_t j) { return double(x[size_t(std::clamp<int64_t>(j, 0, L - 1))]); };
+  double tmp = 0.0;
+  for (int64_t j = aa; j <= ab; ++j) tmp += near(j);
+  mov_avg[0] = float(tmp / double(avg_len));
+  for (int64_t i = 1; i < L; ++i) {
+    tmp += near(i + ab) - near(i + aa - 1);
+    mov_avg[size_t(i)] = float(tmp / double(avg_len));
+  }
+  // librosa overwrites the truncated edges with a float32 mean of x[max(0, n − pre) : n + post].
+  auto trunc_mean = [&](int64_t i) {
+    int64_t a = std::max<int64_t>(0, i - pre_avg), b = std::min<int64_t>(L, i + post_avg);
+    float s = 0.0f;
+    for (int64_t j = a; j < b; ++j) s += x[size_t(j)];
+    return b > a ? s / float(b - a) : std::numeric_limits<float>::quiet_NaN();
+  };
+  for (int64_t i = 0; i - pre_avg < 0 && i < L; ++i) mov_avg[size_t(i)] = trunc_mean(i);
+  for (int64_t i = std::max<int64_t>(0, L - post_avg); i < L; ++i) mov_avg[size_t(i)] = trunc_mean(i);
+  const float delta = float(o.delta);
+  double last = -std::numeric_limits<double>::infinity();
+  for (int64_t i = 0; i < L; ++i) {
+    float d = x[size_t(i)] == mov_max[size_t(i)] ? x[size_t(i)] : 0.0f;
+    if (!(d >= mov_avg[size_t(i)] + delta)) continue;
+    if (d == 0.0f) continue;
+    if (double(i) > last + double(wait)) {
+      peaks.push_back(i);
+      last = double(i);
+    }
+  }
+  return peaks;
+}
+
+std::vector<int64_t> onset_frames(const float* x, int64_t n, const OnsetOptions& o) {
+  return onset_frames_from_envelope(onset_strength(x, n, o), o);
+}
+
+std::vector<double> frames_to_time(const std::vector<int64_t>& frames, int sample_rate, int hop_length) {
+  std::vector<double> t;
+  t.reserve(frames.size());
+  for (int64_t f : frames) t.push_back(double(f * hop_length) / double(sample_rate));
+  return t;
+}
+
+std::vector<double> onset_times(const float* x, int64_t n, const OnsetOptions& o) {
+  return frames_to_time(onset_frames(x, n, o), o.sample_rate, o.hop_length);
+}
+
+}  // namespace ha2g

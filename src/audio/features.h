@@ -1,0 +1,80 @@
+// librosa-compatible spectral features: STFT power, Slaney mel filter bank, log-mel dB (HA2G's audio input),
+// onset strength and onset detection (BC's audio beats). Defaults reproduce librosa 0.8.1; 0.9.2 is a switch.
+#pragma once
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace ha2g {
+
+enum class PadMode { kReflect, kZeros };  // librosa 0.8.x centres with 'reflect', 0.9.x with zeros
+
+struct MelOptions {
+  int sample_rate = 16000;
+  int n_fft = 1024;
+  int hop_length = 512;
+  int n_mels = 128;
+  double fmin = 0.0;
+  double fmax = -1.0;                  // < 0: sample_rate / 2
+  PadMode pad = PadMode::kReflect;     // 0.8.1 (published data); kZeros = librosa 0.9.x
+  double amin = 1e-10;
+  double top_db = 80.0;                // < 0: no floor
+  bool float16_audio = false;          // the published dataset builder cast the audio to float16 first
+  bool float16_output = false;         // round the dB values to float16 (as the dataset stores them)
+};
+
+struct OnsetOptions {
+  int sample_rate = 16000;
+  int hop_length = 512;
+  int n_fft = 2048;
+  int n_mels = 128;
+  double fmax = 11025.0;               // librosa 0.8.1's fixed default; 0.9.x uses sample_rate / 2 (< 0)
+  PadMode pad = PadMode::kReflect;
+  double delta = 0.07;                 // peak-pick threshold above the local mean
+  // librosa 0.9.2 behaviour: zero padding and fmax = sr / 2.
+  static OnsetOptions librosa_0_9_2() {
+    OnsetOptions o;
+    o.fmax = -1.0;
+    o.pad = PadMode::kZeros;
+    return o;
+  }
+};
+
+// --- tables (all as librosa/scipy compute them) ---
+std::vector<double> hann_window_periodic(int n);                       // scipy get_window('hann', n, fftbins=True)
+std::vector<double> fft_frequencies(int sample_rate, int n_fft);       // linspace(0, sr/2, 1 + n_fft/2)
+std::vector<double> mel_frequencies(int n, double fmin, double fmax);  // Slaney scale, linspace in mel
+double hz_to_mel(double hz);                                            // Slaney
+double mel_to_hz(double mel);
+// (n_mels, 1 + n_fft/2) Slaney-normalised basis; float32 with librosa's two roundings, or pure double.
+torch::Tensor mel_basis(int sample_rate, int n_fft, int n_mels, double fmin = 0.0, double fmax = -1.0,
+                        bool float64 = false);
+
+// --- spectrogram path ---
+// |STFT|² as librosa computes it for float32 input: (1 + n_fft/2, T) float32, T = 1 + n / hop.
+torch::Tensor stft_power(const float* x, int64_t n, int n_fft, int hop_length, PadMode pad);
+// Mel power spectrogram (n_mels, T) float32, accumulated sequentially in float32 like the reference BLAS.
+torch::Tensor mel_power(const float* x, int64_t n, const MelOptions& o = {});
+// librosa.power_to_db in float32. ref < 0 means ref = max(S) over the whole input (np.max).
+torch::Tensor power_to_db(const torch::Tensor& S, double ref = -1.0, double amin = 1e-10, double top_db = 80.0);
+// HA2G's input feature: power_to_db(mel_power, ref=max) — (n_mels, T) float32 (float16-rounded on request).
+torch::Tensor log_mel_db(const float* x, int64_t n, const MelOptions& o = {});
+inline torch::Tensor log_mel_db(const std::vector<float>& x, const MelOptions& o = {}) {
+  return log_mel_db(x.data(), int64_t(x.size()), o);
+}
+
+// --- onsets ---
+// librosa.onset.onset_strength(y, sr) (T,) float32.
+torch::Tensor onset_strength(const float* x, int64_t n, const OnsetOptions& o = {});
+// librosa.onset.onset_detect on a given envelope (normalised to [0, 1] first, then peak picking).
+std::vector<int64_t> onset_frames_from_envelope(const torch::Tensor& env, const OnsetOptions& o = {});
+std::vector<int64_t> onset_frames(const float* x, int64_t n, const OnsetOptions& o = {});
+// units='time': frame · hop / sr in seconds.
+std::vector<double> onset_times(const float* x, int64_t n, const OnsetOptions& o = {});
+std::vector<double> frames_to_time(const std::vector<int64_t>& frames, int sample_rate, int hop_length);
+
+// Rounds to float16 and back (IEEE round-to-nearest-even), as numpy's astype(float16).
+float round_to_half(float v);
+
+}  // namespace ha2g
