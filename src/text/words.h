@@ -1,0 +1,49 @@
+// Word timings: Praat TextGrid (long/short text), JSON and TSV readers, the dataset's word normalisation,
+// and the per-frame word slots of the text encoder input (DESIGN §5).
+#pragma once
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace ha2g {
+
+struct Word {
+  std::string word;
+  double start = 0, end = 0;  // seconds
+};
+
+enum class WordFormat { kAuto, kTextGrid, kJson, kTsv };
+
+struct WordReadOptions {
+  WordFormat format = WordFormat::kAuto;  // auto: by extension (.TextGrid/.json/.tsv/.txt), else by content
+  std::string tier;                       // TextGrid tier; empty: "words", then "word", then the first interval tier
+  bool normalize = true;                  // normalize_word() on every entry; entries that become empty are dropped
+};
+
+// Loads word timings. Empty intervals, silence markers ("sil", "sp", "spn", "<...>") and words that
+// normalise to nothing are skipped; the result is validated (validate_words). Error naming the file.
+std::vector<Word> load_words(const std::string& path, const WordReadOptions& o = {});
+// Parses a file image held in memory (`source` names it in errors).
+std::vector<Word> parse_words(const std::string& text, const std::string& source, const WordReadOptions& o = {});
+std::vector<Word> parse_textgrid(const std::string& text, const std::string& source, const std::string& tier = "");
+std::vector<Word> parse_words_json(const std::string& text, const std::string& source);
+std::vector<Word> parse_words_tsv(const std::string& text, const std::string& source);
+
+// The published preprocessing's normalize_string: lower-case, accents folded to ASCII, apostrophes removed,
+// ",.!?" kept as separate tokens, every other non-letter run becomes one space, trimmed.
+std::string normalize_string(const std::string& s);
+// A single word: normalize_string with the kept punctuation removed too ("Hello," → "hello", "don't" → "dont").
+std::string normalize_word(const std::string& s);
+
+// Throws Error(source, ...) unless every time is finite, start <= end and starts are non-decreasing.
+void validate_words(const std::vector<Word>& words, const std::string& source);
+
+// Word slots for `n_frames` frames starting at t0 (DESIGN §5): PAD (0) everywhere, then for each word
+// overlapping [t0, t_end) in order, slot max(0, floor((start − t0) / frame_duration)) gets index_of(word)
+// when it is < n_frames (later words overwrite earlier ones). All arithmetic in double.
+std::vector<int64_t> frame_word_slots(const std::vector<Word>& words,
+                                      const std::function<int64_t(const std::string&)>& index_of, double t0,
+                                      double t_end, int64_t n_frames, double frame_duration);
+
+}  // namespace ha2g
