@@ -16,7 +16,7 @@ nn::Conv2d conv2d(int64_t in, int64_t out, int64_t k, int64_t stride, int64_t pa
 // Published ResNetSE init: every Conv2d kaiming-normal (fan_out, relu); BN weight 1, bias 0 (defaults).
 void kaiming_init_convs(nn::Module& root) {
   torch::NoGradGuard ng;
-  for (auto& m : root.modules(/*include_self=*/true)) {
+  for (auto& m : root.modules(/*include_self=*/false)) {  // the root is never a conv
     if (auto* c = m->as<nn::Conv2dImpl>()) nn::init::kaiming_normal_(c->weight, 0.0, torch::kFanOut, torch::kReLU);
   }
 }
