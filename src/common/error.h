@@ -1,7 +1,9 @@
 // Error type and helpers: every user-facing failure is one line "error: <file>: <what>".
 #pragma once
 #include <stdexcept>
+#include <cstdint>
 #include <string>
+#include <vector>
 
 namespace ha2g {
 

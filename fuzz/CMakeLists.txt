@@ -1,0 +1,51 @@
+# Fuzz targets for the parsers of outside files (enable with -DHA2G_BUILD_FUZZ=ON).
+# With clang (-DCMAKE_CXX_COMPILER=clang++) each target is a libFuzzer binary with ASan + UBSan; with
+# other compilers it links driver.cpp, a small replay + mutation loop, so CTest can still run it.
+# Adding a target is one line:  ha2g_add_fuzz(<name> [SOURCES sources to instrument...] [LIBS libraries...])
+# (<name>.cpp defines LLVMFuzzerTestOneInput and, optionally, seeds through fuzz/seeds.h).
+# CTest runs each target twice: <name>_seeds writes its generated seed corpus, <name>_run fuzzes it for
+# HA2G_FUZZ_RUNS iterations.
+enable_testing()
+set(HA2G_FUZZ_RUNS 3000 CACHE STRING "Iterations per fuzz target in the CTest run")
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  set(HA2G_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -g -O1)
+  set(HA2G_FUZZ_LIBFUZZER ON)
+else()
+  set(HA2G_FUZZ_FLAGS "")
+  set(HA2G_FUZZ_LIBFUZZER OFF)
+  message(STATUS "fuzz: ${CMAKE_CXX_COMPILER_ID} has no libFuzzer; building replay drivers (use clang++ to fuzz)")
+endif()
+set(HA2G_SRC ${CMAKE_SOURCE_DIR}/src)
+
+function(ha2g_add_fuzz name)
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp ${A_SOURCES})
+  # Self-contained on purpose: the sources under test are compiled into the target (so they are
+  # instrumented) and the project's torch PCH is not used (clang cannot build it with its flags).
+  target_link_libraries(${name} PRIVATE ${A_LIBS})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/generated)
+  if(HA2G_FUZZ_LIBFUZZER)
+    target_compile_options(${name} PRIVATE ${HA2G_FUZZ_FLAGS})
+    target_link_options(${name} PRIVATE ${HA2G_FUZZ_FLAGS})
+  else()
+    target_sources(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/driver.cpp)
+  endif()
+  set(corpus ${CMAKE_CURRENT_BINARY_DIR}/corpus/${name})
+  file(MAKE_DIRECTORY ${corpus})
+  add_test(NAME ${name}_seeds
+           COMMAND ${CMAKE_COMMAND} -E env HA2G_FUZZ_WRITE_SEEDS=${corpus} $<TARGET_FILE:${name}> -runs=0)
+  set_tests_properties(${name}_seeds PROPERTIES FIXTURES_SETUP ${name}_corpus)
+  add_test(NAME ${name}_run
+           COMMAND ${name} -runs=${HA2G_FUZZ_RUNS} -seed=1 -max_len=65536 -max_total_time=120 -rss_limit_mb=4096 ${corpus})
+  set_tests_properties(${name}_run PROPERTIES FIXTURES_REQUIRED ${name}_corpus TIMEOUT 300)
+endfunction()
+
+set(HA2G_FUZZ_COMMON ${HA2G_SRC}/common/error.cpp ${HA2G_SRC}/common/atomic_file.cpp)
+
+ha2g_add_fuzz(fuzz_wav SOURCES ${HA2G_SRC}/audio/wav.cpp ${HA2G_FUZZ_COMMON} LIBS PkgConfig::SNDFILE)
+ha2g_add_fuzz(fuzz_words SOURCES ${HA2G_SRC}/text/words.cpp ${HA2G_FUZZ_COMMON} LIBS nlohmann_json::nlohmann_json)
+ha2g_add_fuzz(fuzz_npy SOURCES ${HA2G_SRC}/io/npy.cpp ${HA2G_FUZZ_COMMON} LIBS ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json)
+ha2g_add_fuzz(fuzz_safetensors SOURCES ${HA2G_SRC}/io/safetensors.cpp ${HA2G_FUZZ_COMMON}
+              LIBS ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json)
+ha2g_add_fuzz(fuzz_pickle SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io/zip_reader.cpp LIBS ha2g_common PkgConfig::LIBZIP)
+ha2g_add_fuzz(fuzz_zip SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io/zip_reader.cpp LIBS ha2g_common PkgConfig::LIBZIP)
