@@ -1,0 +1,15 @@
+// libFuzzer target: the safetensors parser must reject any malformed input with ha2g::Error, never crash.
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+
+#include "common/error.h"
+#include "io/safetensors.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  try {
+    ha2g::parse_safetensors(std::string_view(reinterpret_cast<const char*>(data), size), "fuzz");
+  } catch (const ha2g::Error&) {
+  }
+  return 0;
+}
