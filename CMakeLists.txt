@@ -49,8 +49,10 @@ configure_file(src/common/version.h.in ${CMAKE_BINARY_DIR}/generated/ha2g/versio
 
 add_subdirectory(src)
 
-if(HA2G_BUILD_TESTS)
+if(HA2G_BUILD_TESTS OR HA2G_BUILD_FUZZ)
   enable_testing()
+endif()
+if(HA2G_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 if(HA2G_BUILD_BENCH)
