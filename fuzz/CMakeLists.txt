@@ -17,9 +17,13 @@ else()
 endif()
 set(HA2G_SRC ${CMAKE_SOURCE_DIR}/src)
 
+# `cmake --build <dir> --target fuzzers` builds every fuzz target and nothing else.
+add_custom_target(fuzzers)
+
 function(ha2g_add_fuzz name)
   cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp ${A_SOURCES})
+  add_dependencies(fuzzers ${name})
   # Self-contained on purpose: the sources under test are compiled into the target (so they are
   # instrumented) and the project's torch PCH is not used (clang cannot build it with its flags).
   target_link_libraries(${name} PRIVATE ${A_LIBS})
