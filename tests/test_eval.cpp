@@ -1,11 +1,14 @@
 // Tests of the evaluation metrics: Fréchet distance, Diversity, Beat Consistency (hand cases, synthetic
 // motion with its own click audio) and the parity fixtures frechet / diversity / bc_motion.
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 
+#include "audio/features.h"
 #include "common/error.h"
 #include "eval/beat.h"
+#include "eval/evaluator.h"
 #include "eval/metrics.h"
 #include "parity/checks.h"
 #include "skeleton/skeleton.h"
@@ -178,10 +181,12 @@ TEST(BeatConsistency, StillMotionHasNoBeatsAndNoNaN) {
 // a frame: the angle is symmetric about each turning point, so the change rate is exactly 0 on the frame
 // after it and that frame is a motion beat. Before the first / after the last turning point it holds still.
 // Returns (T, 126) normalized direction vectors (minus the mean, like generator output).
-torch::Tensor swinging_motion(const std::vector<double>& turns, int64_t T, const Skeleton& sk, double amplitude = 0.5) {
+torch::Tensor swinging_motion(const std::vector<double>& turns, int64_t T, const Skeleton& sk, double amplitude = 0.5,
+                              bool both_arms = false) {
   auto mean = torch::tensor(sk.mean_dir_vec, torch::kFloat64).view({-1, 3});
-  auto axis = torch::cross(mean[20], mean[21], 0);
-  axis = axis / axis.norm();
+  // (upper arm, first moving bone, end) per arm: right 20 / 21..36, left 3 / 4..19.
+  std::vector<std::array<int, 3>> arms = {{20, 21, 37}};
+  if (both_arms) arms.push_back({3, 4, 20});
   std::vector<double> alpha(static_cast<size_t>(T));
   for (int64_t t = 0; t < T; ++t) {
     const double x = double(t);
@@ -203,11 +208,15 @@ torch::Tensor swinging_motion(const std::vector<double>& turns, int64_t T, const
     // Rodrigues rotation of the forearm and hand bones by alpha about the hinge axis.
     const double c = std::cos(alpha[size_t(t)]), s = std::sin(alpha[size_t(t)]);
     auto f = mean.clone();
-    auto rows = f.slice(0, 21, 37);
-    auto k = axis.unsqueeze(0).expand_as(rows);
-    auto kxv = torch::cross(k, rows, 1);
-    auto kdv = (rows * k).sum(1, true);
-    f.slice(0, 21, 37).copy_(rows * c + kxv * s + k * kdv * (1 - c));
+    for (const auto& arm : arms) {
+      auto axis = torch::cross(mean[arm[0]], mean[arm[1]], 0);
+      axis = axis / axis.norm();
+      auto rows = f.slice(0, arm[1], arm[2]).clone();
+      auto k = axis.unsqueeze(0).expand_as(rows);
+      auto kxv = torch::cross(k, rows, 1);
+      auto kdv = (rows * k).sum(1, true);
+      f.slice(0, arm[1], arm[2]).copy_(rows * c + kxv * s + k * kdv * (1 - c));
+    }
     frames.push_back((f - mean).reshape({-1}));
   }
   return torch::stack(frames);
@@ -225,6 +234,51 @@ TEST(BeatConsistency, SyntheticMotionBeatsAtTurningPoints) {
   EXPECT_NEAR(on.value(), 1.0, 1e-12);
   EXPECT_LT(off.value(), 0.2);
   EXPECT_EQ(on.motion_beats, 3);
+}
+
+// Clicks (10 ms decaying 1 kHz bursts) at the given times, 16 kHz mono.
+std::vector<float> click_track(const std::vector<double>& times, double duration_s) {
+  std::vector<float> y(static_cast<size_t>(duration_s * 16000), 0.0f);
+  for (double t : times) {
+    const auto start = int64_t(std::llround(t * 16000));
+    for (int64_t i = 0; i < 160 && start + i < int64_t(y.size()); ++i)
+      if (start + i >= 0) y[size_t(start + i)] += float(0.8 * std::exp(-double(i) / 40.0) * std::sin(2 * M_PI * 1000 * i / 16000.0));
+  }
+  return y;
+}
+
+TEST(BeatConsistency, MotionAlignedWithItsOwnAudioBeatsShiftedAudio) {
+  // Ground-truth synthetic motion (both forearms swinging, turning points 8–10 frames apart) and its own
+  // audio: a click at every motion beat. BC against that audio must beat BC against the same clicks shifted
+  // by 0.3 s (half a beat period), with real onset detection in between.
+  const auto& sk = ted_expressive();
+  std::vector<double> turns;
+  for (double f = 5.5; f < 140; f += (turns.size() % 3 == 0 ? 8 : turns.size() % 3 == 1 ? 9 : 10)) turns.push_back(f);
+  const int64_t T = 150;  // 10 s
+  auto motion = swinging_motion(turns, T, sk, 0.5, true);
+  auto beats = motion_beat_frames(angle_change_rate(motion.unsqueeze(0), sk, true)[0], 0.03);
+  ASSERT_GE(beats.size(), turns.size() - 2);
+  auto beat_times = frames_to_times(beats, 15.0);
+  std::vector<double> shifted;
+  for (double t : beat_times) shifted.push_back(t + 0.3);
+  auto own = click_track(beat_times, 10.0), off = click_track(shifted, 10.0);
+  auto detected = onset_times(own.data(), int64_t(own.size()));
+  EXPECT_GE(detected.size(), beat_times.size() - 1);  // the clicks are found as onsets
+  MotionBCOptions o;
+  auto a = motion_bc(motion.to(torch::kFloat32), sk, own, o);
+  auto b = motion_bc(motion.to(torch::kFloat32), sk, off, o);
+  ASSERT_TRUE(a.with_mean.defined());
+  ASSERT_TRUE(b.with_mean.defined());
+  EXPECT_GT(a.with_mean.value(), 0.6);
+  EXPECT_LT(b.with_mean.value(), 0.3);
+  EXPECT_GT(a.with_mean.value(), b.with_mean.value() + 0.3);
+  EXPECT_EQ(a.beats_with_mean, int64_t(beats.size()));
+  EXPECT_EQ(a.frames, T);
+  // Still motion: no beats → BC undefined (reported as n/a, never NaN).
+  auto still = motion_bc(torch::zeros({T, sk.pose_dim()}), sk, own, o);
+  EXPECT_FALSE(still.with_mean.defined());
+  EXPECT_EQ(still.beats_with_mean, 0);
+  EXPECT_TRUE(still.to_json()["bc_with_mean"].is_null());
 }
 
 TEST(BeatConsistency, SweepWritesCsvAndPng) {
