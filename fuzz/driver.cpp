@@ -50,7 +50,7 @@ int main(int argc, char** argv) {
   for (const auto& s : inputs) run_one(s);
   run_one("");
   if (inputs.empty()) inputs.push_back(std::string());
-  std::mt19937_64 rng(uint64_t(seed));
+  std::mt19937_64 rng(static_cast<uint64_t>(seed));
   const auto t0 = std::chrono::steady_clock::now();
   for (long long r = 0; r < runs; ++r) {
     std::string s = inputs[rng() % inputs.size()];
