@@ -1,7 +1,8 @@
 # Fuzz targets for the parsers of outside files (enable with -DHA2G_BUILD_FUZZ=ON).
 # With clang (-DCMAKE_CXX_COMPILER=clang++) each target is a libFuzzer binary with ASan + UBSan; with
 # other compilers it links driver.cpp, a small replay + mutation loop, so CTest can still run it.
-# Adding a target is one line:  ha2g_add_fuzz(<name> [SOURCES sources to instrument...] [LIBS libraries...])
+# Adding a target is one line:  ha2g_add_fuzz(<name> [TORCH] [SOURCES sources to instrument...] [LIBS libraries...])
+# (TORCH: links LibTorch and compiles as C++17 — LibTorch 1.13's headers do not build with clang in C++20).
 # (<name>.cpp defines LLVMFuzzerTestOneInput and, optionally, seeds through fuzz/seeds.h).
 # CTest runs each target twice: <name>_seeds writes its generated seed corpus, <name>_run fuzzes it for
 # HA2G_FUZZ_RUNS iterations.
@@ -21,12 +22,18 @@ set(HA2G_SRC ${CMAKE_SOURCE_DIR}/src)
 add_custom_target(fuzzers)
 
 function(ha2g_add_fuzz name)
-  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(A "TORCH" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp ${A_SOURCES})
   add_dependencies(fuzzers ${name})
   # Self-contained on purpose: the sources under test are compiled into the target (so they are
   # instrumented) and the project's torch PCH is not used (clang cannot build it with its flags).
   target_link_libraries(${name} PRIVATE ${A_LIBS})
+  if(A_TORCH)
+    target_link_libraries(${name} PRIVATE ${TORCH_LIBRARIES})
+    if(HA2G_FUZZ_LIBFUZZER)
+      set_target_properties(${name} PROPERTIES CXX_STANDARD 17)
+    endif()
+  endif()
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/generated)
   if(HA2G_FUZZ_LIBFUZZER)
     target_compile_options(${name} PRIVATE ${HA2G_FUZZ_FLAGS})
@@ -48,8 +55,8 @@ set(HA2G_FUZZ_COMMON ${HA2G_SRC}/common/error.cpp ${HA2G_SRC}/common/atomic_file
 
 ha2g_add_fuzz(fuzz_wav SOURCES ${HA2G_SRC}/audio/wav.cpp ${HA2G_FUZZ_COMMON} LIBS PkgConfig::SNDFILE)
 ha2g_add_fuzz(fuzz_words SOURCES ${HA2G_SRC}/text/words.cpp ${HA2G_FUZZ_COMMON} LIBS nlohmann_json::nlohmann_json)
-ha2g_add_fuzz(fuzz_npy SOURCES ${HA2G_SRC}/io/npy.cpp ${HA2G_FUZZ_COMMON} LIBS ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json)
-ha2g_add_fuzz(fuzz_safetensors SOURCES ${HA2G_SRC}/io/safetensors.cpp ${HA2G_FUZZ_COMMON}
-              LIBS ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json)
+ha2g_add_fuzz(fuzz_npy TORCH SOURCES ${HA2G_SRC}/io/npy.cpp ${HA2G_FUZZ_COMMON} LIBS nlohmann_json::nlohmann_json)
+ha2g_add_fuzz(fuzz_safetensors TORCH SOURCES ${HA2G_SRC}/io/safetensors.cpp ${HA2G_FUZZ_COMMON}
+              LIBS nlohmann_json::nlohmann_json)
 ha2g_add_fuzz(fuzz_pickle SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io/zip_reader.cpp LIBS ha2g_common PkgConfig::LIBZIP)
 ha2g_add_fuzz(fuzz_zip SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io/zip_reader.cpp LIBS ha2g_common PkgConfig::LIBZIP)
