@@ -1,0 +1,519 @@
+// Unit tests of model/ and infer/model_file: configs, shapes, cascade + quirks, fast GRU, strict loader,
+// model files, and parity of the network fixtures through the harness (skipped without ../shared).
+#include <torch/torch.h>
+
+#include <fstream>
+
+#include "common/error.h"
+#include "infer/model_file.h"
+#include "io/safetensors.h"
+#include "model/config.h"
+#include "model/discriminator.h"
+#include "model/gru.h"
+#include "model/ha2g_model.h"
+#include "model/weights.h"
+#include "parity/parity.h"
+#include "skeleton/skeleton.h"
+#include "testing.h"
+
+using namespace ha2g;
+
+namespace {
+
+ModelConfig small_config(const std::string& dataset = "ted_expressive") {
+  ModelConfig c;
+  c.dataset = dataset;
+  c.pose_dim = dataset == "ted_gesture" ? 27 : 126;
+  c.hidden_size = 16;
+  c.n_layers = 2;
+  c.n_words = 12;
+  c.n_speakers = 5;
+  c.wordembed_dim = 20;
+  return c;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream(path) << text;
+}
+
+CascadeInput random_input(HA2GModel& m, int64_t B, torch::Tensor* spec_out = nullptr) {
+  const auto& cfg = m->config();
+  auto spec = torch::rand({B, 128, 70}) * -80;
+  auto vid = torch::randint(1, cfg.n_speakers, {B}, torch::kInt64);
+  auto f = m->encode_audio(spec, vid);
+  CascadeInput in;
+  in.audio = m->level_audio(f);
+  in.text = torch::randint(0, cfg.n_words, {B, 34}, torch::kInt64);
+  in.vid = vid;
+  in.seed = torch::randn({B, 34, cfg.pose_dim}) * 0.1;
+  if (spec_out) *spec_out = spec;
+  return in;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------- config
+
+TEST(ModelConfig, UnknownKeyNamesKeyAndFile) {
+  auto dir = test::temp_dir("cfg_unknown");
+  write_text(dir + "/bad.yml", "hidden_size: 64\nhiden_layers: 2\n");
+  auto msg = error_of([&] { load_model_config(dir + "/bad.yml"); });
+  EXPECT_NE(msg.find("hiden_layers"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("bad.yml"), std::string::npos) << msg;
+  auto qmsg = error_of([&] { parse_model_config("quirks:\n  face_shift: false\n", "q.yml"); });
+  EXPECT_NE(qmsg.find("quirks.face_shift"), std::string::npos) << qmsg;
+}
+
+TEST(ModelConfig, WrongTypesAndValuesAreErrors) {
+  EXPECT_NE(error_of([] { parse_model_config("hidden_size: abc\n", "t.yml"); }).find("hidden_size"), std::string::npos);
+  EXPECT_NE(error_of([] { parse_model_config("z_type: gaussian\n", "t.yml"); }).find("z_type"), std::string::npos);
+  EXPECT_NE(error_of([] { parse_model_config("dataset: ted_gesture\n", "t.yml"); }).find("pose_dim"), std::string::npos);
+  EXPECT_NE(error_of([] { parse_model_config("n_levels: 4\n", "t.yml"); }).find("n_levels"), std::string::npos);
+  EXPECT_NE(error_of([] { parse_model_config("- a\n- b\n", "t.yml"); }).find("map"), std::string::npos);
+  EXPECT_NE(error_of([] { parse_model_config("a: [1,\n", "t.yml"); }).find("t.yml"), std::string::npos);
+}
+
+TEST(ModelConfig, PublishedKeysAndQuirksParse) {
+  // mean_pose as 43 nested triples (flattened to 129); the published configs write a flat list.
+  std::string pose = "[";
+  for (int j = 0; j < 43; ++j) pose += std::string(j ? ", " : "") + "[0.1, -0.2, 0.3]";
+  pose += "]";
+  auto c = parse_model_config(
+      "name: ted_expressive_hierarchy\nwordembed_dim: 300\nwordembed_path: x.bin\nmodel: hierarchy\n"
+      "n_layers: 4\nhidden_size: 300\nz_type: speaker\ninput_context: both\nepochs: 100\nbatch_size: 96\n"
+      "learning_rate: 5e-4\nloss_regression_weight: 250\nmotion_resampling_framerate: 15\nn_poses: 34\n"
+      "n_pre_poses: 4\nsubdivision_stride: 10\nloader_workers: 4\npose_dim: 126\nmean_pose: " + pose +
+          "\nquirks:\n  face_column_shift: false\n",
+      "mem");
+  EXPECT_EQ(c.batch_size, 96);
+  EXPECT_DOUBLE_EQ(c.learning_rate, 5e-4);
+  EXPECT_DOUBLE_EQ(c.loss_regression_weight, 250.0);
+  EXPECT_FALSE(c.quirks.face_column_shift);
+  EXPECT_TRUE(c.quirks.eps_in_eval);
+  ASSERT_EQ(c.mean_pose.size(), 129u);
+  EXPECT_DOUBLE_EQ(c.mean_pose[4], -0.2);
+  EXPECT_NE(error_of([] { parse_model_config("mean_pose: [1, 2]\n", "t.yml"); }).find("mean_pose"), std::string::npos);
+}
+
+TEST(ModelConfig, ShippedConfigsLoad) {
+  auto e = load_model_config(test::source_dir() + "/configs/ted_expressive.yml");
+  EXPECT_EQ(e.hidden_size, 300);
+  EXPECT_EQ(e.batch_size, 96);
+  EXPECT_DOUBLE_EQ(e.loss_regression_weight, 250.0);
+  EXPECT_EQ(num_levels(e), 6);
+  auto g = load_model_config(test::source_dir() + "/configs/ted_gesture.yml");
+  EXPECT_EQ(g.pose_dim, 27);
+  EXPECT_EQ(g.batch_size, 256);
+  EXPECT_DOUBLE_EQ(g.loss_regression_weight, 70.0);
+  EXPECT_EQ(num_levels(g), 3);
+  auto t = load_model_config(test::source_dir() + "/configs/tiny.yml");
+  EXPECT_LE(t.hidden_size, 64);
+  EXPECT_LE(t.n_layers, 2);
+}
+
+TEST(ModelConfig, YamlJsonRoundTripAndOverrides) {
+  ModelConfig c = small_config();
+  c.quirks.bc_add_mean = false;
+  c.mean_dir_vec.assign(126, 0.25);
+  c.name = "with \"quotes\": and # hash";
+  auto y = parse_model_config(config_to_yaml(c), "roundtrip");
+  EXPECT_EQ(config_to_json(y), config_to_json(c));
+  auto j = config_from_json(config_to_json(c), "json");
+  EXPECT_EQ(config_to_json(j), config_to_json(c));
+  apply_config_override(c, "hidden_size=64");
+  apply_config_override(c, "quirks.eps_in_eval=false");
+  EXPECT_EQ(c.hidden_size, 64);
+  EXPECT_FALSE(c.quirks.eps_in_eval);
+  EXPECT_THROW(apply_config_override(c, "nope=1"), Error);
+  EXPECT_THROW(apply_config_override(c, "hidden_size"), Error);
+  nlohmann::json bad = config_to_json(c);
+  bad["extra"] = 1;
+  EXPECT_NE(error_of([&] { config_from_json(bad, "m.ha2g"); }).find("extra"), std::string::npos);
+  auto help = config_help();
+  EXPECT_NE(help.find("hidden_size"), std::string::npos);
+  EXPECT_NE(help.find("quirks.face_column_shift"), std::string::npos);
+}
+
+TEST(ModelConfig, DerivedSizes) {
+  ModelConfig c;
+  EXPECT_EQ(config_level_dims(c), (std::vector<int64_t>{24, 30, 36, 66, 96, 126}));
+  std::vector<int64_t> in;
+  for (auto d : config_level_dims(c)) in.push_back(generator_input_size(c, d));
+  EXPECT_EQ(in, (std::vector<int64_t>{105, 111, 117, 147, 177, 207}));
+  c.holistic = true;
+  EXPECT_EQ(config_level_dims(c), (std::vector<int64_t>{126}));
+}
+
+// ---------------------------------------------------------------------------------------------- networks
+
+TEST(Model, ShapesAndStateDictNames) {
+  torch::manual_seed(0);
+  HA2GModel m(small_config());
+  m->eval();
+  torch::NoGradGuard ng;
+  auto sd = state_dict(*m);
+  for (const char* k : {"audio.feat_extractor.layer4.2.se.fc.2.weight", "audio.feat_extractor.fc2.weight",
+                        "g1.gru.weight_ih_l0_reverse", "g6.text_encoder.tcn.network.1.conv2.weight_g",
+                        "g3.speaker_mu.bias", "text.decoder.weight", "dis.pre_conv.4.running_var",
+                        "dis.gru.weight_hh_l3_reverse", "dis.out2.weight"})
+    EXPECT_TRUE(sd.count(k)) << k;
+  EXPECT_EQ(sd.at("audio.feat_extractor.fc2.weight").size(0), 18);
+  EXPECT_EQ(sd.at("g1.gru.weight_ih_l0").size(1), 24 + 1 + 64 + 16);
+  for (int64_t T : {69, 70}) {
+    auto f = m->encode_audio(torch::rand({2, 128, T}) * -80, torch::tensor({1, 4}));
+    EXPECT_EQ(f.weight.sizes(), (torch::IntArrayRef{2, 3, 6}));
+    EXPECT_EQ(f.high.sizes(), (torch::IntArrayRef{2, 34, 32}));
+    ASSERT_EQ(f.blend.size(), 6u);
+    EXPECT_TRUE(torch::allclose(f.weight.sum(1), torch::ones({2, 6})));
+  }
+  auto in = random_input(m, 2);
+  auto c = run_cascade(m, in);
+  ASSERT_EQ(c.out.size(), 6u);
+  auto dims = config_level_dims(m->config());
+  for (size_t k = 0; k < 6; ++k) {
+    EXPECT_EQ(c.out[k].sizes(), (torch::IntArrayRef{2, 34, dims[k]}));
+    EXPECT_EQ(c.pre_seq[k].sizes(), (torch::IntArrayRef{2, 34, dims[k] + 1}));
+  }
+  auto p = m->dis->forward(c.final_out());
+  EXPECT_EQ(p.sizes(), (torch::IntArrayRef{2, 1}));
+}
+
+TEST(Model, BadInputsAreErrors) {
+  HA2GModel m(small_config());
+  m->eval();
+  torch::NoGradGuard ng;
+  auto msg = error_of([&] { m->encode_audio(torch::zeros({1, 128, 71}), torch::tensor({1})); });
+  EXPECT_NE(msg.find("69 or 70"), std::string::npos) << msg;
+  EXPECT_NE(error_of([&] { m->encode_audio(torch::zeros({1, 64, 70}), torch::tensor({1})); }).find("mel"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { m->encode_audio(torch::zeros({1, 128, 70}), torch::tensor({7})); }).find("speaker id 7"),
+            std::string::npos);
+  auto in = random_input(m, 1);
+  in.text = torch::full({1, 34}, 99, torch::kInt64);
+  EXPECT_NE(error_of([&] { run_cascade(m, in); }).find("word index 99"), std::string::npos);
+  in = random_input(m, 1);
+  in.seed = torch::zeros({1, 2, 126});
+  EXPECT_NE(error_of([&] { run_cascade(m, in); }).find("seed"), std::string::npos);
+  in = random_input(m, 1);
+  in.audio.pop_back();
+  EXPECT_NE(error_of([&] { run_cascade(m, in); }).find("audio"), std::string::npos);
+  ModelConfig c = small_config();
+  c.n_words = 0;
+  EXPECT_NE(error_of([&] { HA2GModel bad(c); }).find("n_words"), std::string::npos);
+}
+
+TEST(Model, TedGestureThreeLevelCascade) {
+  torch::manual_seed(1);
+  HA2GModel m(small_config("ted_gesture"));
+  m->eval();
+  torch::NoGradGuard ng;
+  ASSERT_EQ(m->n_levels(), 3);
+  auto in = random_input(m, 3);
+  auto c = run_cascade(m, in);
+  ASSERT_EQ(c.out.size(), 3u);
+  EXPECT_EQ(c.final_out().sizes(), (torch::IntArrayRef{3, 34, 27}));
+  // No face bones: the shifted and the aligned copy are the same.
+  ModelQuirks q;
+  q.face_column_shift = false;
+  in.eps = {torch::zeros({3, 16}), torch::zeros({3, 16}), torch::zeros({3, 16})};
+  auto a = run_cascade(m, in);
+  auto b = run_cascade(m, in, q);
+  EXPECT_TRUE(torch::equal(a.final_out(), b.final_out()));
+  EXPECT_TRUE(torch::isfinite(a.final_out()).all().item<bool>());
+}
+
+TEST(Model, FaceColumnQuirkBothWays) {
+  ModelConfig cfg = small_config();
+  const auto& sk = config_skeleton(cfg);
+  auto seed = torch::randn({2, 34, 126});
+  auto prev = torch::randn({2, 34, 24});  // level 1 output
+  ModelQuirks pub, fixed;
+  fixed.face_column_shift = false;
+  auto p = build_pre_seq(cfg, 1, seed, prev, 34, pub);
+  auto f = build_pre_seq(cfg, 1, seed, prev, 34, fixed);
+  ASSERT_EQ(p.size(2), 31);
+  // Seed frames are identical: level columns + constraint bit 1.
+  EXPECT_TRUE(torch::equal(p.narrow(1, 0, 4), f.narrow(1, 0, 4)));
+  EXPECT_TRUE(torch::equal(p.narrow(1, 0, 4).select(2, 30), torch::ones({2, 4})));
+  // Level 2 = [0,1,2,3,20,37..41]: the face bones (last 15 columns of level 1) land at columns 15..29
+  // (fixed) or 16..30 (published, overwriting the constraint bit; column 15 stays 0).
+  auto tail_p = p.narrow(1, 4, 30), tail_f = f.narrow(1, 4, 30), prev_t = prev.narrow(1, 4, 30);
+  EXPECT_TRUE(torch::equal(tail_f.narrow(2, 15, 15), prev_t.narrow(2, 9, 15)));
+  EXPECT_TRUE(torch::equal(tail_f.select(2, 30), torch::zeros({2, 30})));
+  EXPECT_TRUE(torch::equal(tail_p.narrow(2, 16, 15), prev_t.narrow(2, 9, 15)));
+  EXPECT_TRUE(torch::equal(tail_p.select(2, 15), torch::zeros({2, 30})));
+  // Shared non-face bones (0,1,2 → columns 0..8) and new bones (3, 20 → 9..14, zeros) agree.
+  EXPECT_TRUE(torch::equal(tail_p.narrow(2, 0, 9), prev_t.narrow(2, 0, 9)));
+  EXPECT_TRUE(torch::equal(tail_p.narrow(2, 9, 6), torch::zeros({2, 30, 6})));
+  EXPECT_EQ(sk.face_bones.size(), 5u);
+}
+
+TEST(Model, EpsInEvalQuirkBothWays) {
+  torch::manual_seed(2);
+  HA2GModel m(small_config());
+  m->eval();
+  torch::NoGradGuard ng;
+  auto in = random_input(m, 2);
+  ModelQuirks pub, fixed;
+  fixed.eps_in_eval = false;
+  auto a = run_cascade(m, in, pub), b = run_cascade(m, in, pub);
+  EXPECT_FALSE(torch::equal(a.final_out(), b.final_out()));  // published: eps sampled in eval
+  auto c = run_cascade(m, in, fixed), d = run_cascade(m, in, fixed);
+  EXPECT_TRUE(torch::equal(c.final_out(), d.final_out()));
+  EXPECT_TRUE(torch::allclose(c.z.back(), c.mu.back()));
+  for (int k = 0; k < 6; ++k) in.eps.push_back(torch::zeros({2, 16}));
+  auto e = run_cascade(m, in, pub);
+  EXPECT_TRUE(torch::allclose(e.final_out(), c.final_out()));
+}
+
+TEST(Model, AudioLevelsAblationAndHolistic) {
+  ModelConfig cfg = small_config();
+  cfg.audio_levels = "high";
+  cfg.holistic = true;
+  HA2GModel m(cfg);
+  m->eval();
+  torch::NoGradGuard ng;
+  ASSERT_EQ(m->n_levels(), 1);
+  auto f = m->encode_audio(torch::rand({2, 128, 70}) * -80, torch::tensor({1, 2}));
+  auto lv = m->level_audio(f);
+  ASSERT_EQ(lv.size(), 1u);
+  EXPECT_TRUE(torch::equal(lv[0], f.high));
+  auto in = random_input(m, 2);
+  EXPECT_EQ(run_cascade(m, in).final_out().sizes(), (torch::IntArrayRef{2, 34, 126}));
+}
+
+TEST(Model, IdentityFramesVariant) {
+  ModelConfig cfg = small_config();
+  cfg.identity = "frames";
+  cfg.id_image_size = 32;
+  cfg.n_ref_frames = 2;
+  HA2GModel m(cfg);
+  m->eval();
+  torch::NoGradGuard ng;
+  auto spec = torch::rand({2, 128, 70}) * -80;
+  auto f = m->encode_audio(spec, torch::tensor({1, 2}), torch::rand({2, 3, 3, 32, 32}));
+  EXPECT_EQ(f.weight.sizes(), (torch::IntArrayRef{2, 3, 6}));
+  EXPECT_TRUE(torch::allclose(f.weight.sum(1), torch::ones({2, 6}), 1e-5, 1e-6));
+  auto g = m->encode_audio(spec, torch::tensor({1, 2}));  // no frames: f_id ~ N(0, I)
+  EXPECT_EQ(g.weight.sizes(), (torch::IntArrayRef{2, 3, 6}));
+  EXPECT_FALSE(state_dict(*m).count("audio.feat_extractor.fc2.weight"));
+  EXPECT_TRUE(state_dict(*m).count("identity.fc.weight"));
+}
+
+TEST(Model, MotionAESlopeQuirk) {
+  torch::manual_seed(3);
+  MotionAE pub(MotionAEOptions(126));
+  MotionAE fixed(MotionAEOptions(126).linear_leaky_slope(0.2));
+  load_state_dict(*fixed, state_dict(*pub), "copy");
+  pub->eval();
+  fixed->eval();
+  torch::NoGradGuard ng;
+  auto x = torch::randn({3, 34, 126});
+  auto a = pub->forward(x), b = fixed->forward(x);
+  EXPECT_EQ(a.latent.sizes(), (torch::IntArrayRef{3, 128}));
+  EXPECT_EQ(a.recon.sizes(), (torch::IntArrayRef{3, 34, 126}));
+  EXPECT_FALSE(torch::allclose(a.latent, b.latent));
+}
+
+// ---------------------------------------------------------------------------------------------- fast GRU
+
+TEST(FastGru, MatchesStockGru) {
+  torch::manual_seed(4);
+  for (bool bi : {true, false}) {
+    torch::nn::GRU gru(torch::nn::GRUOptions(20, 24).num_layers(3).batch_first(true).bidirectional(bi).dropout(0.3));
+    gru->eval();
+    auto x = torch::randn({5, 34, 20});
+    torch::NoGradGuard ng;
+    auto stock = std::get<0>(gru->forward(x));
+    auto fast = fast_gru_forward(gru, x);
+    EXPECT_EQ(fast.sizes(), stock.sizes());
+    EXPECT_LT((fast - stock).abs().max().item<double>(), 2e-6) << "bidirectional " << bi;
+    EXPECT_TRUE(torch::equal(run_gru(gru, x, GruBackend::Auto), fast));
+  }
+  // Batch 1 and a batch large enough for the parallel gate loop.
+  torch::nn::GRU gru(torch::nn::GRUOptions(8, 300).num_layers(1).batch_first(true).bidirectional(true));
+  gru->eval();
+  torch::NoGradGuard ng;
+  for (int64_t B : {1, 120}) {
+    auto x = torch::randn({B, 34, 8});
+    EXPECT_LT((fast_gru_forward(gru, x) - std::get<0>(gru->forward(x))).abs().max().item<double>(), 2e-6);
+  }
+}
+
+TEST(FastGru, RefusedWhenTraining) {
+  torch::nn::GRU gru(torch::nn::GRUOptions(4, 6).batch_first(true));
+  gru->train();
+  EXPECT_THROW(run_gru(gru, torch::randn({1, 5, 4}), GruBackend::Fast), Error);
+  // Auto uses the stock GRU while training (gradients flow).
+  auto y = run_gru(gru, torch::randn({1, 5, 4}), GruBackend::Auto);
+  EXPECT_TRUE(y.requires_grad());
+}
+
+// ---------------------------------------------------------------------------------------------- weights
+
+TEST(Weights, StrictLoaderReportsEveryProblemByName) {
+  torch::manual_seed(5);
+  Discriminator d(DiscriminatorOptions(126));
+  auto good = state_dict(*d);
+  auto before = state_dict(*d)["out.weight"].clone();
+  auto sd = good;
+  for (auto& [k, v] : sd) v = v.clone();
+  sd.erase("gru.bias_hh_l2");
+  sd["extra.weight"] = torch::zeros({3});
+  sd["out.weight"] = torch::zeros({1, 65});
+  sd["pre_conv.0.weight"] = torch::full({16, 126, 3}, std::nan(""));
+  sd["out2.bias"] = torch::tensor({INFINITY});
+  std::string msg = error_of([&] { load_state_dict(*d, sd, "bad.ha2g"); });
+  EXPECT_NE(msg.find("bad.ha2g"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("missing tensors (1): gru.bias_hh_l2 [192]"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("unexpected tensors (1): extra.weight [3]"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("out.weight got [1, 65] expected [1, 64]"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("pre_conv.0.weight"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("out2.bias"), std::string::npos) << msg;
+  EXPECT_TRUE(torch::equal(state_dict(*d)["out.weight"], before));  // nothing modified
+  // Another config's weights: generator of another hidden size.
+  PoseGenerator g1(PoseGeneratorOptions(24, 12, 5).hidden_size(16).n_layers(1));
+  PoseGenerator g2(PoseGeneratorOptions(24, 12, 5).hidden_size(20).n_layers(1));
+  msg = error_of([&] { load_state_dict(*g2, state_dict(*g1), "other.ha2g"); });
+  EXPECT_NE(msg.find("gru.weight_hh_l0 got [48, 16] expected [60, 20]"), std::string::npos) << msg;
+  // Good weights load (with dtype conversion from float16).
+  auto half = good;
+  for (auto& [k, v] : half)
+    if (v.is_floating_point()) v = v.to(torch::kFloat16);
+  load_state_dict(*d, half, "half");
+  EXPECT_TRUE(torch::allclose(state_dict(*d)["out.weight"], good["out.weight"].to(torch::kFloat16).to(torch::kFloat32)));
+}
+
+// ---------------------------------------------------------------------------------------------- model file
+
+TEST(ModelFile, RoundTripF32AndF16) {
+  torch::manual_seed(6);
+  ModelConfig cfg = small_config();
+  cfg.quirks.face_column_shift = false;
+  HA2GModel m(cfg);
+  ModelFileInfo info;
+  info.hint = "unit test";
+  for (int i = 0; i < 12; ++i) info.words.push_back("w" + std::to_string(i));
+  info.speakers = {"", "a", "b", "c", "d"};
+  info.training = {{"epoch", 3}};
+  auto dir = test::temp_dir("model_file");
+  save_model_file(dir + "/m.ha2g", m, info);
+  auto l = load_model_file(dir + "/m.ha2g");
+  EXPECT_EQ(config_to_json(l.config), config_to_json(cfg));
+  EXPECT_EQ(l.info.words, info.words);
+  EXPECT_EQ(l.info.speakers, info.speakers);
+  EXPECT_EQ(l.info.hint, "unit test");
+  EXPECT_EQ(l.info.training["epoch"], 3);
+  EXPECT_FALSE(l.config.quirks.face_column_shift);
+  auto a = state_dict(*m), b = state_dict(*l.model);
+  ASSERT_EQ(a.size(), b.size());
+  for (auto& [k, v] : a) EXPECT_TRUE(torch::equal(v, b.at(k))) << k;
+  // Same outputs given the same inputs and eps.
+  m->eval();
+  torch::NoGradGuard ng;
+  auto in = random_input(m, 2);
+  for (int k = 0; k < 6; ++k) in.eps.push_back(torch::randn({2, 16}));
+  EXPECT_TRUE(torch::equal(run_cascade(m, in).final_out(), run_cascade(l.model, in).final_out()));
+  // float16 storage, float32 compute; smaller file; no discriminator.
+  save_model_file(dir + "/h.ha2g", m, info, SaveModelOptions{true, false});
+  auto h = load_model_file(dir + "/h.ha2g");
+  EXPECT_FALSE(h.has_discriminator);
+  EXPECT_EQ(state_dict(*h.model).at("g1.out.0.weight").scalar_type(), torch::kFloat32);
+  EXPECT_TRUE(torch::equal(state_dict(*h.model).at("g1.out.0.weight"),
+                           a.at("g1.out.0.weight").to(torch::kFloat16).to(torch::kFloat32)));
+  EXPECT_LT(std::filesystem::file_size(dir + "/h.ha2g"), std::filesystem::file_size(dir + "/m.ha2g") * 6 / 10);
+  ModelConfig only;
+  auto meta = read_model_file_info(dir + "/h.ha2g", &only);
+  EXPECT_EQ(meta.words.size(), 12u);
+  EXPECT_EQ(only.hidden_size, 16);
+}
+
+TEST(ModelFile, BadFilesAreErrors) {
+  torch::manual_seed(7);
+  HA2GModel m(small_config());
+  auto dir = test::temp_dir("model_file_bad");
+  save_model_file(dir + "/m.ha2g", m, {});
+  TensorFile tf = load_safetensors(dir + "/m.ha2g");
+  // Not our format.
+  save_safetensors(dir + "/x.safetensors", {{"a", torch::zeros({1})}}, {{"format", "other"}});
+  EXPECT_NE(error_of([&] { load_model_file(dir + "/x.safetensors"); }).find("ha2g-model"), std::string::npos);
+  // A NaN weight is named.
+  auto t = tf.tensors;
+  t["g2.out.2.bias"] = t["g2.out.2.bias"].clone();
+  t["g2.out.2.bias"][0] = NAN;
+  save_safetensors(dir + "/nan.ha2g", t, tf.metadata);
+  EXPECT_NE(error_of([&] { load_model_file(dir + "/nan.ha2g"); }).find("g2.out.2.bias"), std::string::npos);
+  // A missing tensor is named.
+  t = tf.tensors;
+  t.erase("audio.feat_extractor.bn1.running_var");
+  save_safetensors(dir + "/miss.ha2g", t, tf.metadata);
+  EXPECT_NE(error_of([&] { load_model_file(dir + "/miss.ha2g"); }).find("audio.feat_extractor.bn1.running_var"),
+            std::string::npos);
+  // Config of another size than the tensors.
+  auto meta = tf.metadata;
+  auto cj = nlohmann::json::parse(meta["config"]);
+  cj["hidden_size"] = 20;
+  meta["config"] = cj.dump();
+  save_safetensors(dir + "/cfg.ha2g", tf.tensors, meta);
+  EXPECT_NE(error_of([&] { load_model_file(dir + "/cfg.ha2g"); }).find("shape mismatch"), std::string::npos);
+  // Newer version, broken JSON, vocabulary size mismatch.
+  meta = tf.metadata;
+  meta["version"] = "99";
+  save_safetensors(dir + "/v.ha2g", tf.tensors, meta);
+  EXPECT_NE(error_of([&] { load_model_file(dir + "/v.ha2g"); }).find("version"), std::string::npos);
+  meta = tf.metadata;
+  meta["config"] = "{not json";
+  save_safetensors(dir + "/j.ha2g", tf.tensors, meta);
+  EXPECT_NE(error_of([&] { load_model_file(dir + "/j.ha2g"); }).find("config"), std::string::npos);
+  meta = tf.metadata;
+  meta["words"] = "[\"a\"]";
+  save_safetensors(dir + "/w.ha2g", tf.tensors, meta);
+  EXPECT_NE(error_of([&] { load_model_file(dir + "/w.ha2g"); }).find("vocabulary"), std::string::npos);
+}
+
+TEST(ModelFile, FgdNetRoundTrip) {
+  torch::manual_seed(8);
+  MotionAE ae(MotionAEOptions(126));
+  auto dir = test::temp_dir("fgd_file");
+  save_fgd_net_file(dir + "/ae.safetensors", ae, {{"epochs", 180}});
+  nlohmann::json info;
+  auto l = load_fgd_net_file(dir + "/ae.safetensors", torch::kCPU, &info);
+  EXPECT_EQ(info["epochs"], 180);
+  ae->eval();
+  torch::NoGradGuard ng;
+  auto x = torch::randn({2, 34, 126});
+  EXPECT_TRUE(torch::equal(ae->encode(x), l->encode(x)));
+  HA2GModel m(small_config());
+  save_model_file(dir + "/m.ha2g", m, {});
+  EXPECT_THROW(load_fgd_net_file(dir + "/m.ha2g"), Error);
+}
+
+// ---------------------------------------------------------------------------------------------- parity
+
+class ModelParity : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(ModelParity, FixturePasses) {
+  const std::string rel = "parity/" + GetParam() + ".safetensors";
+  HA2G_REQUIRE_SHARED(rel);
+  auto lines = parity::run_all({test::shared_dir() + "/" + rel}, false);
+  ASSERT_FALSE(lines.empty());
+  int n = 0;
+  for (const auto& l : lines) {
+    EXPECT_TRUE(l.pass) << l.fixture << " " << l.output << " max " << l.max_abs << " tol " << l.tol << " " << l.note;
+    ++n;
+  }
+  EXPECT_GT(n, 1);
+}
+
+INSTANTIATE_TEST_SUITE_P(Networks, ModelParity,
+                         ::testing::Values("audio_encoder", "text_encoder", "generator_levels", "cascade",
+                                           "discriminator", "motion_ae"));
