@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <fstream>
 #include <random>
@@ -250,11 +251,15 @@ TEST(Audio, SixtySecondsIsFast) {
   std::mt19937 rng(1);
   std::uniform_real_distribution<float> u(-0.5f, 0.5f);
   for (float& v : x) v = u(rng);
+  // CPU time (all threads), not wall time: the suite often runs on a loaded machine.
+  const std::clock_t c0 = std::clock();
   auto t0 = std::chrono::steady_clock::now();
   torch::Tensor db = log_mel_db(x);
   std::vector<int64_t> on = onset_frames(x.data(), int64_t(x.size()));
-  double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  double cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
+  double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(db.size(1), 1 + 960000 / 512);
-  EXPECT_LT(s, 3.0) << "mel + onsets of 60 s took " << s << " s";  // ~0.2 s on a free core
-  RecordProperty("seconds", std::to_string(s));
+  EXPECT_LT(cpu, 2.0) << "mel + onsets of 60 s took " << cpu << " s of CPU (" << wall << " s wall)";
+  RecordProperty("cpu_seconds", std::to_string(cpu));
+  RecordProperty("wall_seconds", std::to_string(wall));
 }
