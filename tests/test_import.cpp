@@ -370,3 +370,169 @@ TEST(ZipReader, FromMemoryAndLimits) {
   EXPECT_THROW(ZipReader::from_memory(bytes, "mem.zip", few), Error);
   EXPECT_THROW(ZipReader::from_memory(bytes.substr(0, bytes.size() - 5), "cut.zip"), Error);
 }
+
+// ---------------- HA2G mapping (convert/) and the CLI ----------------
+#ifdef HA2G_HAVE_CONVERT
+#include "infer/model_file.h"
+#include "model/ha2g_model.h"
+#include "model/weights.h"
+
+namespace {
+
+const char* storage_name(torch::ScalarType t) {
+  switch (t) {
+    case torch::kFloat32: return "FloatStorage";
+    case torch::kInt64: return "LongStorage";
+    default: return "DoubleStorage";
+  }
+}
+
+// Writes `sd` the way torch.save({'pose_dim':…, 'epoch':…, dict_name: state_dict}) lays it out.
+void save_like_torch(const std::string& path, const std::string& dict_name, const StateDict& sd, int64_t pose_dim) {
+  P p;
+  p.op('}').mark().str("pose_dim").i(pose_dim).str("epoch").i(5).str(dict_name);
+  p.glob("collections", "OrderedDict").op(')').op('R').mark();
+  std::vector<std::pair<std::string, std::string>> files;
+  int key = 0;
+  for (const auto& [name, t0] : sd) {
+    torch::Tensor t = t0.contiguous();
+    if (t.scalar_type() != torch::kFloat32 && t.scalar_type() != torch::kInt64) t = t.to(torch::kFloat64);
+    const std::string k = std::to_string(key++);
+    p.str(name).glob("torch._utils", "_rebuild_tensor_v2");
+    p.mark().mark().str("storage").glob("torch", storage_name(t.scalar_type())).str(k).str("cpu").i(t.numel()).tuple().op('Q');
+    p.i(0).mark();
+    for (int64_t s : t.sizes()) p.i(s);
+    p.tuple().mark();
+    for (int64_t s : t.strides()) p.i(s);
+    p.tuple().op('\x89').glob("collections", "OrderedDict").op(')').op('R').tuple().op('R');
+    files.push_back({"ae/data/" + k, std::string(static_cast<const char*>(t.data_ptr()), size_t(t.numel()) * t.element_size())});
+  }
+  p.op('u').op('u');
+  files.push_back({"ae/data.pkl", p.done()});
+  make_zip(files, path);
+}
+
+}  // namespace
+
+TEST(Import, FgdAutoencoderCheckpoint) {
+  std::string dir = test::temp_dir("imp_ae");
+  torch::manual_seed(3);
+  MotionAE net(MotionAEOptions(126));
+  StateDict sd = state_dict(*net);
+  save_like_torch(dir + "/checkpoint_best.bin", "gen_dict", sd, 126);
+  convert::ImportOptions o;
+  o.kind = "ae";
+  convert::ImportSummary s = convert::import_checkpoint(dir + "/checkpoint_best.bin", dir + "/fgd.safetensors", o);
+  EXPECT_EQ(s.kind, "ae");
+  EXPECT_EQ(s.tensors, int64_t(sd.size()));
+  MotionAE back = load_fgd_net_file(dir + "/fgd.safetensors");
+  StateDict got = state_dict(*back);
+  ASSERT_EQ(got.size(), sd.size());
+  for (const auto& [k, t] : sd) EXPECT_TRUE(torch::equal(got.at(k), t)) << k;
+  // A generator import of an AE checkpoint is refused, and nothing is written.
+  o.kind = "ha2g";
+  EXPECT_THROW(convert::import_checkpoint(dir + "/checkpoint_best.bin", dir + "/x.safetensors", o), Error);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/x.safetensors"));
+  // A tensor the network does not have.
+  sd["encoder.extra.weight"] = torch::ones({2});
+  save_like_torch(dir + "/extra.bin", "gen_dict", sd, 126);
+  EXPECT_THROW(convert::import_checkpoint(dir + "/extra.bin", dir + "/y.safetensors", {}), Error);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/y.safetensors"));
+}
+
+TEST(Import, OfficialCheckpointParity) {
+  HA2G_REQUIRE_SHARED("parity/official_expressive_set_a.expected.safetensors");
+  auto lines = parity::run_all({test::shared_dir() + "/parity/official_expressive_set_a.expected.safetensors"}, false);
+  ASSERT_GE(lines.size(), 15u);
+  for (const auto& l : lines) EXPECT_TRUE(l.pass) << l.output << " " << l.note;
+}
+
+TEST(Import, InfoReadsShapesOnly) {
+  HA2G_REQUIRE_SHARED("parity/official_expressive_set_a.bin");
+  convert::PublishedCheckpoint ck = convert::read_published_checkpoint(test::shared_dir() + "/parity/official_expressive_set_a.bin", false);
+  EXPECT_EQ(convert::detect_kind(ck), "ha2g");
+  EXPECT_EQ(ck.state_dicts.size(), 9u);
+  EXPECT_EQ(ck.aliases.size(), 84u);
+  EXPECT_EQ(ck.lang.n_words, 30);
+  EXPECT_EQ(ck.speaker.n_words, 11);
+  EXPECT_EQ(ck.lang.index2word.at(0), "<PAD>");
+  EXPECT_TRUE(ck.lang.word_embedding_weights.defined());
+  std::string text = convert::describe_published(ck, true);
+  EXPECT_NE(text.find("gen_dict_6"), std::string::npos);
+  EXPECT_NE(text.find("= tcn.network.0.conv1.weight_v"), std::string::npos);
+  ModelConfig cfg = convert::config_from_published(ck, {});
+  EXPECT_EQ(cfg.hidden_size, 48);
+  EXPECT_EQ(cfg.n_layers, 2);
+  EXPECT_EQ(cfg.dataset, "ted_expressive");
+  EXPECT_TRUE(cfg.quirks.shared_word_embedding);
+}
+
+// The imported model file runs the cascade fixture's inputs and reproduces its outputs (each level with its
+// own embedding, as the fixture was produced).
+TEST(Import, ImportedModelReproducesCascade) {
+  HA2G_REQUIRE_SHARED("parity/cascade.safetensors");
+  HA2G_REQUIRE_SHARED("parity/official_expressive_set_a.bin");
+  std::string dir = test::temp_dir("imp_cascade");
+  convert::ImportOptions o;
+  o.shared_word_embedding = false;
+  convert::import_checkpoint(test::shared_dir() + "/parity/official_expressive_set_a.bin", dir + "/m.safetensors", o);
+  LoadedModel m = load_model_file(dir + "/m.safetensors");
+  EXPECT_FALSE(m.config.quirks.shared_word_embedding);
+  TensorFile fx = load_safetensors(test::shared_dir() + "/parity/cascade.safetensors");
+  CascadeInput in;
+  const int L = m.model->n_levels();
+  ASSERT_EQ(L, 6);
+  for (int k = 1; k <= L; ++k) {
+    in.audio.push_back(fx.at("in.blend_l" + std::to_string(k)));
+    in.eps.push_back(fx.at("in.eps_l" + std::to_string(k)));
+  }
+  in.text = fx.at("in.text");
+  in.vid = fx.at("in.vid");
+  in.seed = fx.at("in.target");
+  torch::NoGradGuard ng;
+  CascadeOutput out = run_cascade(m.model, in);
+  for (int k = 1; k <= L; ++k) {
+    const torch::Tensor& want = fx.at("out.out_l" + std::to_string(k));
+    ASSERT_EQ(out.out[size_t(k - 1)].sizes(), want.sizes());
+    EXPECT_LE((out.out[size_t(k - 1)] - want).abs().max().item<double>(), 2.5e-6) << "level " << k;
+  }
+  // The default import (published loader quirk) gives every level level 6's embedding.
+  convert::import_checkpoint(test::shared_dir() + "/parity/official_expressive_set_a.bin", dir + "/q.safetensors", {});
+  LoadedModel q = load_model_file(dir + "/q.safetensors");
+  StateDict sd = state_dict(*q.model);
+  for (int k = 1; k < 6; ++k)
+    EXPECT_TRUE(torch::equal(sd.at("g" + std::to_string(k) + ".text_encoder.embedding.weight"), sd.at("g6.text_encoder.embedding.weight")));
+  EXPECT_TRUE(q.config.quirks.shared_word_embedding);
+}
+
+TEST(Import, CliRefusesBadInputAndWritesNothing) {
+  const std::string exe = test::binary_dir() + "/ha2g";
+  if (!std::filesystem::exists(exe)) GTEST_SKIP() << "ha2g CLI not built";
+  std::string dir = test::temp_dir("imp_cli");
+  auto refuse = [&](const std::string& name, const std::string& bytes, const std::string& needle) {
+    std::ofstream(dir + "/" + name, std::ios::binary) << bytes;
+    std::string out;
+    int rc = test::run(exe + " import " + dir + "/" + name + " --out " + dir + "/out.safetensors", &out);
+    EXPECT_NE(rc, 0) << name;
+    EXPECT_NE(out.find(needle), std::string::npos) << name << ": " << out;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/out.safetensors")) << name;
+  };
+  std::string good = make_torch_zip(dir + "/good.bin");
+  refuse("truncated.bin", good.substr(0, good.size() / 2), "error:");
+  refuse("legacy.bin", std::string("\x80\x02\x8a\x0a\x6c\xfc\x9c\x46\xf9\x20\x6a\xa8\x50\x19.", 15), "legacy");
+  P evil;
+  evil.glob("os", "system").str("touch " + dir + "/pwned").op('\x85').op('R');
+  refuse("evil.bin", make_torch_zip(dir + "/evil_src.bin", "w", evil.done()), "os.system");
+  EXPECT_FALSE(std::filesystem::exists(dir + "/pwned"));
+  std::string bomb = "\x80\x02" + std::string(200000, '(') + ".";
+  refuse("bomb.bin", make_torch_zip(dir + "/bomb_src.bin", "w", bomb), "MARK");
+  refuse("good_but_not_ha2g.bin", good, "not a published HA2G checkpoint");
+  std::string out;
+  EXPECT_NE(test::run(exe + " import " + dir + "/missing.bin --out " + dir + "/out.safetensors", &out), 0);
+  if (!test::shared_dir().empty() && std::filesystem::exists(test::shared_dir() + "/parity/official_expressive_set_a.bin")) {
+    EXPECT_EQ(test::run(exe + " import --info " + test::shared_dir() + "/parity/official_expressive_set_a.bin", &out), 0) << out;
+    EXPECT_NE(out.find("gen_dict_1"), std::string::npos);
+    EXPECT_FALSE(std::filesystem::exists(dir + "/out.safetensors"));
+  }
+}
+#endif

@@ -1,0 +1,83 @@
+// libFuzzer target: the ZIP reader and the PyTorch checkpoint reader on top of it must reject any malformed
+// archive with ha2g::Error — never crash, hang or allocate without bound.
+#include <zip.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <string>
+
+#include "common/error.h"
+#include "io/pickle.h"
+#include "io/zip_reader.h"
+#include "seeds.h"
+
+namespace {
+
+// A ZIP archive built in memory with libzip (stored or deflated entries).
+std::string make_zip(const std::vector<std::pair<std::string, std::string>>& files, bool deflate) {
+  zip_error_t er;
+  zip_error_init(&er);
+  zip_source_t* src = zip_source_buffer_create(nullptr, 0, 0, &er);
+  zip_source_keep(src);
+  zip_t* z = zip_open_from_source(src, ZIP_TRUNCATE, &er);
+  for (const auto& [name, data] : files) {
+    zip_source_t* s = zip_source_buffer(z, data.data(), data.size(), 0);
+    zip_int64_t idx = zip_file_add(z, name.c_str(), s, ZIP_FL_OVERWRITE);
+    zip_set_file_compression(z, zip_uint64_t(idx), deflate ? ZIP_CM_DEFLATE : ZIP_CM_STORE, 0);
+  }
+  zip_close(z);
+  std::string out;
+  if (zip_source_open(src) == 0) {
+    char buf[4096];
+    zip_int64_t n;
+    while ((n = zip_source_read(src, buf, sizeof buf)) > 0) out.append(buf, size_t(n));
+    zip_source_close(src);
+  }
+  zip_source_free(src);
+  zip_error_fini(&er);
+  return out;
+}
+
+ha2g::fuzz::Seeds make_seeds() {
+  // OrderedDict {'w': tensor (2, 3) over FloatStorage '0' of 6 floats}.
+  const std::string pkl = std::string("\x80\x02" "ccollections\nOrderedDict\nq\x00)Rq\x01(X\x01\x00\x00\x00w", 40) +
+                          "ctorch._utils\n_rebuild_tensor_v2\n((X\x07\x00\x00\x00storage" + "ctorch\nFloatStorage\n" +
+                          std::string("X\x01\x00\x00\x00" "0X\x03\x00\x00\x00" "cpuK\x06tQK\x00K\x02K\x03\x86K\x03K\x01\x86\x89h\x00)RtRu.", 39);
+  const std::string data(24, '\x01');
+  ha2g::fuzz::Seeds s;
+  s.push_back({"ckpt_stored.zip", make_zip({{"model/data.pkl", pkl}, {"model/data/0", data}, {"model/version", "3\n"}}, false)});
+  s.push_back({"ckpt_deflate.zip", make_zip({{"x/data.pkl", pkl}, {"x/data/0", data}}, true)});
+  s.push_back({"plain.zip", make_zip({{"a.txt", "hello"}, {"dir/b", std::string(100, 'b')}}, true)});
+  return s;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  ha2g::fuzz::write_seeds_if_asked(make_seeds());
+  return 0;
+}
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  ha2g::ZipLimits zl;
+  zl.max_entries = 1 << 12;
+  zl.max_entry_bytes = 1 << 24;
+  try {
+    ha2g::ZipReader z = ha2g::ZipReader::from_memory(std::string(reinterpret_cast<const char*>(data), size), "fuzz.zip", zl);
+    for (const auto& e : z.entries()) {
+      try {
+        (void)z.read(e, 1 << 20);
+      } catch (const ha2g::Error&) {
+      }
+    }
+    ha2g::pickle::TorchLoadOptions o;
+    o.zip = zl;
+    o.max_pickle_bytes = 1 << 20;
+    o.pickle.limits.max_values = 1 << 16;
+    o.pickle.limits.max_elements = 1 << 22;
+    (void)ha2g::pickle::load_torch_checkpoint(z, o);
+  } catch (const ha2g::Error&) {
+  }
+  return 0;
+}
