@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include "common/error.h"
@@ -64,16 +65,17 @@ void check_signal(const float* x, int64_t n, const char* what) {
     if (!std::isfinite(x[i])) fail(what, "audio contains NaN or infinite samples");
 }
 
-// |STFT|² frame-major: out[t · K + k], K = 1 + n_fft/2. Windowing and FFT in double, rounding to complex64,
-// then float32 magnitude and square (librosa's float32-input path).
-std::vector<float> power_frames(const float* x, int64_t n, int n_fft, int hop, PadMode pad, int64_t* n_frames) {
+// |STFT|² frame-major, delivered in blocks of frames: sink(t0, B, P) with P[b · K + k], K = 1 + n_fft/2.
+// Windowing and FFT in double, rounding to complex64, then float32 magnitude and square (librosa's
+// float32-input path). Blocks keep memory bounded for hour-long inputs.
+void power_blocks(const float* x, int64_t n, int n_fft, int hop, PadMode pad,
+                  const std::function<void(int64_t, int64_t, const float*)>& sink) {
   require(n_fft >= 2 && n_fft % 2 == 0 && n_fft <= (1 << 16), "stft", "n_fft must be even and in [2, 65536]");
   require(hop >= 1, "stft", "hop_length must be positive");
   const int64_t T = 1 + n / hop, K = n_fft / 2 + 1, half = n_fft / 2;
-  *n_frames = T;
   const std::vector<double> w = hann_window_periodic(n_fft);
-  std::vector<float> out(size_t(T * K));
-  const int64_t block = std::max<int64_t>(1, (int64_t(1) << 22) / n_fft);  // ~32 MB of frames at a time
+  const int64_t block = std::max<int64_t>(1, (int64_t(1) << 21) / n_fft);  // ~16 MB of frames at a time
+  std::vector<float> out;
   for (int64_t t0 = 0; t0 < T; t0 += block) {
     const int64_t B = std::min(block, T - t0);
     torch::Tensor frames = torch::empty({B, n_fft}, torch::kFloat64);
@@ -88,20 +90,19 @@ std::vector<float> power_frames(const float* x, int64_t n, int n_fft, int hop, P
     }
     torch::Tensor spec = torch::view_as_real(torch::fft::rfft(frames, n_fft, 1)).contiguous();
     const double* sp = spec.data_ptr<double>();
-    for (int64_t b = 0; b < B; ++b)
-      for (int64_t k = 0; k < K; ++k) {
-        const double* z = sp + (b * K + k) * 2;
-        float m = abs_c64(float(z[0]), float(z[1]));
-        out[size_t((t0 + b) * K + k)] = m * m;
-      }
+    out.resize(size_t(B * K));
+    for (int64_t i = 0; i < B * K; ++i) {
+      float m = abs_c64(float(sp[2 * i]), float(sp[2 * i + 1]));
+      out[size_t(i)] = m * m;
+    }
+    sink(t0, B, out.data());
   }
-  return out;
 }
 
 // S[i, t] = Σ_k B[i, k] · P[t, k] summed in float32 in k order (each product rounded first), as the
 // reference BLAS did. Zero weights add exact zeros, so only each band's non-zero span is visited.
-torch::Tensor mel_from_power(const std::vector<float>& P, int64_t T, const torch::Tensor& basis) {
-  const int64_t M = basis.size(0), K = basis.size(1);
+torch::Tensor mel_of_signal(const float* x, int64_t n, int n_fft, int hop, PadMode pad, const torch::Tensor& basis) {
+  const int64_t M = basis.size(0), K = basis.size(1), T = 1 + n / hop;
   const float* bp = basis.data_ptr<float>();
   std::vector<int64_t> lo(size_t(M), 0), hi(size_t(M), -1);
   for (int64_t i = 0; i < M; ++i)
@@ -112,18 +113,20 @@ torch::Tensor mel_from_power(const std::vector<float>& P, int64_t T, const torch
       }
   torch::Tensor S = torch::zeros({M, T}, torch::kFloat32);
   float* sp = S.data_ptr<float>();
-  for (int64_t t = 0; t < T; ++t) {
-    const float* pt = P.data() + t * K;
-    for (int64_t i = 0; i < M; ++i) {
-      const float* bi = bp + i * K;
-      float acc = 0.0f;
-      for (int64_t k = lo[size_t(i)]; k <= hi[size_t(i)]; ++k) {
-        float prod = bi[k] * pt[k];
-        acc = acc + prod;
+  power_blocks(x, n, n_fft, hop, pad, [&](int64_t t0, int64_t B, const float* P) {
+    for (int64_t b = 0; b < B; ++b) {
+      const float* pt = P + b * K;
+      for (int64_t i = 0; i < M; ++i) {
+        const float* bi = bp + i * K;
+        float acc = 0.0f;
+        for (int64_t k = lo[size_t(i)]; k <= hi[size_t(i)]; ++k) {
+          float prod = bi[k] * pt[k];
+          acc = acc + prod;
+        }
+        sp[i * T + t0 + b] = acc;
       }
-      sp[i * T + t] = acc;
     }
-  }
+  });
   return S;
 }
 
@@ -192,9 +195,12 @@ torch::Tensor mel_basis(int sample_rate, int n_fft, int n_mels, double fmin, dou
 
 torch::Tensor stft_power(const float* x, int64_t n, int n_fft, int hop_length, PadMode pad) {
   check_signal(x, n, "stft");
-  int64_t T = 0;
-  std::vector<float> P = power_frames(x, n, n_fft, hop_length, pad, &T);
-  return torch::from_blob(P.data(), {T, n_fft / 2 + 1}, torch::kFloat32).t().contiguous();
+  const int64_t K = n_fft / 2 + 1;
+  torch::Tensor out = torch::empty({1 + n / std::max(hop_length, 1), K}, torch::kFloat32);
+  power_blocks(x, n, n_fft, hop_length, pad, [&](int64_t t0, int64_t B, const float* P) {
+    std::copy(P, P + B * K, out.data_ptr<float>() + t0 * K);
+  });
+  return out.t().contiguous();
 }
 
 torch::Tensor mel_power(const float* x, int64_t n, const MelOptions& o) {
@@ -205,9 +211,7 @@ torch::Tensor mel_power(const float* x, int64_t n, const MelOptions& o) {
     for (int64_t i = 0; i < n; ++i) xh[size_t(i)] = round_to_half(x[i]);
     x = xh.data();
   }
-  int64_t T = 0;
-  std::vector<float> P = power_frames(x, n, o.n_fft, o.hop_length, o.pad, &T);
-  return mel_from_power(P, T, mel_basis(o.sample_rate, o.n_fft, o.n_mels, o.fmin, o.fmax));
+  return mel_of_signal(x, n, o.n_fft, o.hop_length, o.pad, mel_basis(o.sample_rate, o.n_fft, o.n_mels, o.fmin, o.fmax));
 }
 
 torch::Tensor power_to_db(const torch::Tensor& S0, double ref, double amin, double top_db) {
