@@ -2,7 +2,10 @@
 cmake_minimum_required(VERSION 3.18)
 project(ha2g VERSION 0.1.0 LANGUAGES CXX)
 
-set(CMAKE_CXX_STANDARD 20)
+# C++20; the clang libFuzzer build uses 17 (clang 14 + libstdc++ 12 reject torch headers in C++20 mode).
+if(NOT DEFINED CMAKE_CXX_STANDARD)
+  set(CMAKE_CXX_STANDARD 20)
+endif()
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE)
