@@ -172,6 +172,12 @@ TEST(Tts, SpeaksWithIncreasingWordTimes) {
   SpeechOptions slow;
   slow.rate_wpm = 100;
   EXPECT_GT(speak("hello world this is a test", slow).duration_s(), sp.duration_s());
+  // Words are the input's tokens even where espeak splits or shortens them.
+  std::vector<Word> t = speak("It's 2026 - twenty-one.").words;
+  ASSERT_EQ(t.size(), 3u);
+  EXPECT_EQ(t[0].word, "It's");
+  EXPECT_EQ(t[1].word, "2026");
+  EXPECT_EQ(t[2].word, "twenty-one");
   expect_error_mentions([] { speak("   "); }, "empty text");
   SpeechOptions bad;
   bad.voice = "no-such-voice-xyz";

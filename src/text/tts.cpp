@@ -45,7 +45,8 @@ std::string espeak_error(espeak_ERROR e) {
   }
 }
 
-bool is_word_char(unsigned char c) { return c >= 0x80 || std::isalnum(c) || c == '\'' || c == '-'; }
+bool starts_word(unsigned char c) { return c >= 0x80 || std::isalnum(c); }
+bool is_word_char(unsigned char c) { return starts_word(c) || c == '\'' || c == '-'; }
 
 }  // namespace
 
@@ -101,21 +102,25 @@ Speech speak(const std::string& text, const SpeechOptions& o, int sample_rate) {
   while (last_voiced > 0 && std::fabs(sp.samples[last_voiced - 1]) <= 0.01f * peak) --last_voiced;
   const double voiced_end = double(last_voiced) / sample_rate;
 
-  int last_pos = -1;
+  // Each word is the whole token of the input text at the event's position (espeak's own length stops
+  // at apostrophes: "It's" → "It"). Events inside the previous token (a number spoken as several words,
+  // "2026" → "two thousand twenty six") are dropped.
+  size_t prev_end = 0;
   for (const WordEvent& ev : ctx.words) {
-    if (ev.text_position == last_pos) continue;  // one source word spoken as several (e.g. numbers)
-    last_pos = ev.text_position;
     const int64_t c0 = int64_t(ev.text_position) - 1;
     if (c0 < 0 || c0 >= int64_t(char_to_byte.size()) - 1) continue;
     size_t b0 = char_to_byte[size_t(c0)];
-    size_t b1 = char_to_byte[size_t(std::min<int64_t>(c0 + std::max(ev.length, 1), int64_t(char_to_byte.size()) - 1))];
-    // Trim to the word proper (espeak's span can include adjacent punctuation).
-    while (b0 < b1 && !is_word_char(static_cast<unsigned char>(text[b0]))) ++b0;
-    while (b1 > b0 && !is_word_char(static_cast<unsigned char>(text[b1 - 1]))) --b1;
+    if (b0 < prev_end) continue;
+    while (b0 < text.size() && !starts_word(static_cast<unsigned char>(text[b0]))) ++b0;
+    size_t b1 = b0;
+    while (b1 < text.size() && is_word_char(static_cast<unsigned char>(text[b1]))) ++b1;
+    while (b1 > b0 && (text[b1 - 1] == '\'' || text[b1 - 1] == '-')) --b1;
     if (b0 >= b1) continue;
+    prev_end = b1;
     Word w;
     w.word = text.substr(b0, b1 - b0);
     w.start = std::clamp(ev.audio_ms / 1000.0, 0.0, dur);
+    if (!sp.words.empty() && w.start < sp.words.back().start) w.start = sp.words.back().start;
     sp.words.push_back(std::move(w));
   }
   for (size_t i = 0; i < sp.words.size(); ++i) {
