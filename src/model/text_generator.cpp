@@ -1,6 +1,7 @@
 // Text encoder (weight-normed TCN), one generator level, and the GRU runner with its fast inference path.
 #include <ATen/Parallel.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "common/error.h"
@@ -19,6 +20,38 @@ torch::Tensor sum_directions(const torch::Tensor& out, int64_t hidden) {
 
 namespace {
 
+inline float dot(const float* a, const float* b, int64_t n) {
+  // 8 independent partial sums so the compiler can vectorise without reassociation flags.
+  float s0 = 0, s1 = 0, s2 = 0, s3 = 0, s4 = 0, s5 = 0, s6 = 0, s7 = 0;
+  int64_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    s0 += a[i] * b[i];
+    s1 += a[i + 1] * b[i + 1];
+    s2 += a[i + 2] * b[i + 2];
+    s3 += a[i + 3] * b[i + 3];
+    s4 += a[i + 4] * b[i + 4];
+    s5 += a[i + 5] * b[i + 5];
+    s6 += a[i + 6] * b[i + 6];
+    s7 += a[i + 7] * b[i + 7];
+  }
+  float t = 0;
+  for (; i < n; ++i) t += a[i] * b[i];
+  return ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)) + t;
+}
+
+// y (R, N) = x (R, K) · wᵀ + b with w (N, K), all row-major float32. The BLAS that a distribution's
+// LibTorch links can be the reference BLAS, whose GEMV/GEMM on these small shapes is far slower than this
+// plain kernel; the result differs from BLAS only in summation order.
+void linear_rows(const float* x, int64_t R, int64_t K, const float* w, const float* b, int64_t N, float* y) {
+  const int64_t grain = std::max<int64_t>(1, (int64_t(1) << 17) / std::max<int64_t>(K, 1));
+  at::parallel_for(0, R * N, grain, [&](int64_t i0, int64_t i1) {
+    for (int64_t i = i0; i < i1; ++i) {
+      const int64_t r = i / N, j = i % N;
+      y[i] = b[j] + dot(x + r * K, w + j * K, K);
+    }
+  });
+}
+
 // One direction of one layer. gi (B, T, 3H) = x·W_ihᵀ + b_ih for all frames; writes h_t into
 // out[:, t, off : off + H].
 void gru_direction(const torch::Tensor& gi, const torch::Tensor& w_hh, const torch::Tensor& b_hh, bool reverse,
@@ -28,11 +61,12 @@ void gru_direction(const torch::Tensor& gi, const torch::Tensor& w_hh, const tor
   auto h_next = torch::empty({B, H}, gi.options());
   auto gh = torch::empty({B, 3 * H}, gi.options());
   const auto w_t = w_hh.t();
-  const bool fused = gi.device().is_cpu() && gi.scalar_type() == torch::kFloat32;
+  const bool fused = gi.device().is_cpu() && gi.scalar_type() == torch::kFloat32 && w_hh.is_contiguous() &&
+                     b_hh.is_contiguous() && gi.is_contiguous();
   for (int64_t s = 0; s < T; ++s) {
     const int64_t t = reverse ? T - 1 - s : s;
-    torch::addmm_out(gh, b_hh, h, w_t);
     if (fused) {
+      linear_rows(h.data_ptr<float>(), B, H, w_hh.data_ptr<float>(), b_hh.data_ptr<float>(), 3 * H, gh.data_ptr<float>());
       // r, z, n gates fused into one pass over (B, H), torch's arithmetic:
       // r = σ(x_r + h_r), z = σ(x_z + h_z), n = tanh(x_n + r·h_n), h' = (1 − z)·n + z·h.
       const float* gip = gi.data_ptr<float>();
@@ -60,6 +94,7 @@ void gru_direction(const torch::Tensor& gi, const torch::Tensor& w_hh, const tor
       });
       std::swap(h, h_next);
     } else {
+      torch::addmm_out(gh, b_hh, h, w_t);
       auto x = gi.select(1, t);
       auto xc = x.chunk(3, 1);
       auto hc = gh.chunk(3, 1);
@@ -94,7 +129,15 @@ torch::Tensor fast_gru_forward(torch::nn::GRU& gru, const torch::Tensor& x_in) {
       const auto& b_ih = params["bias_ih" + sfx];
       const auto& b_hh = params["bias_hh" + sfx];
       // All frames' input projections in one matmul.
-      auto gi = torch::addmm(b_ih, flat, w_ih.t()).view({B, T, 3 * H});
+      torch::Tensor gi;
+      if (flat.device().is_cpu() && flat.scalar_type() == torch::kFloat32 && w_ih.is_contiguous() &&
+          b_ih.is_contiguous() && w_hh.is_contiguous() && b_hh.is_contiguous()) {
+        gi = torch::empty({B, T, 3 * H}, flat.options());
+        linear_rows(flat.data_ptr<float>(), B * T, flat.size(1), w_ih.data_ptr<float>(), b_ih.data_ptr<float>(), 3 * H,
+                    gi.data_ptr<float>());
+      } else {
+        gi = torch::addmm(b_ih, flat, w_ih.t()).view({B, T, 3 * H});
+      }
       gru_direction(gi, w_hh, b_hh, d == 1, out, d * H);
     }
     x = out;
