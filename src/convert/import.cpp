@@ -56,10 +56,7 @@ StateDict map_names(const PublishedCheckpoint& ck, const std::set<std::string>& 
   std::vector<std::string> unknown;
   for (const auto& [dict, sd] : ck.state_dicts) {
     const std::string pre = our_prefix(dict);
-    if (pre.empty()) {
-      unknown.push_back(dict + " (whole state dict)");
-      continue;
-    }
+    if (pre.empty()) continue;  // a state dict HA2G does not use (listed by --info); not ours to import
     for (const auto& [k, t] : sd) {
       const std::string ours = pre + k;
       if (expected.count(ours)) {

@@ -53,6 +53,16 @@ bool same_view(const pk::TensorRef& a, const pk::TensorRef& b, const torch::Tens
          a.strides == b.strides && ta.scalar_type() == tb.scalar_type();
 }
 
+// The model state dicts we import must hold only tensors (checked strictly by the caller); any other "*_dict"
+// (e.g. an optimizer state with nested dicts) is just listed.
+bool is_state_dict(const std::string& key, const pk::Value& v) {
+  if (key.rfind("gen_dict", 0) == 0 || key == "audio_dict" || key == "text_dict" || key == "dis_dict") return true;
+  if (key.size() <= 5 || key.compare(key.size() - 5, 5, "_dict") != 0) return false;
+  for (const auto& [k, t] : v.entries)
+    if (!k->is(pk::Type::Str) || !t->is(pk::Type::Tensor) || t->numpy) return false;
+  return true;
+}
+
 }  // namespace
 
 PublishedCheckpoint read_published_checkpoint(const std::string& path, bool load_data) {
@@ -81,12 +91,12 @@ PublishedCheckpoint read_published_checkpoint(const std::string& path, bool load
       ck.lang = read_vocab(*v, where);
     } else if (key == "speaker_model") {
       ck.speaker = read_vocab(*v, where);
-    } else if (v->is(pk::Type::Dict) && (key.rfind("gen_dict", 0) == 0 || key.size() > 5 && key.compare(key.size() - 5, 5, "_dict") == 0)) {
+    } else if (v->is(pk::Type::Dict) && is_state_dict(key, *v)) {
       auto& sd = ck.state_dicts[key];
       std::vector<std::pair<std::string, const pk::Value*>> seen;
       for (const auto& [nk, t] : v->entries) {
         const std::string& name = nk->as_str(where + " key");
-        if (!t->is(pk::Type::Tensor) || t->numpy) fail(where, "'" + name + "' is " + pk::describe(*t) + ", not a tensor");
+        if (!t->is(pk::Type::Tensor) || t->numpy || t->pending) fail(where, "'" + name + "' is " + pk::describe(*t) + ", not a tensor");
         const std::string full = key + "." + name;
         for (const auto& [prev, pv] : seen)
           if (same_view(t->ref, pv->ref, t->tensor, pv->tensor)) {
