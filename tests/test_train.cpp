@@ -3,11 +3,25 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 
+#include "common/atomic_file.h"
 #include "common/error.h"
+#include "data/build.h"
+#include "data/loader.h"
+#include "data/synth.h"
+#include "infer/model_file.h"
+#include "io/safetensors.h"
+#include "model/config.h"
+#include "model/ha2g_model.h"
+#include "parity/checks.h"
 #include "skeleton/skeleton.h"
 #include "testing.h"
+#include "train/checkpoint.h"
 #include "train/losses.h"
+#include "train/train_step.h"
+#include "train/trainer.h"
 
 using namespace ha2g;
 using namespace ha2g::train;
@@ -137,4 +151,264 @@ TEST(Losses, AutoencoderLoss) {
   EXPECT_NEAR(item(t.diff_l1), 1.0 / 12, 1e-12);      // one frame difference of 12 in sample 1
   EXPECT_NEAR(item(t.cos), 1 - 1 / std::sqrt(2.0), 1e-12);
   EXPECT_NEAR(item(t.loss), 1.0 / 18 + 1.0 / 12 + 0.001 * (1 - 1 / std::sqrt(2.0)), 1e-12);
+}
+
+// ---- training step parity --------------------------------------------------------------------------
+
+
+namespace fs = std::filesystem;
+
+TEST(TrainStep, MatchesPublishedIteration) {
+  HA2G_REQUIRE_SHARED("parity/train_step.safetensors");
+  auto f = parity::load_fixture(test::shared_dir() + "/parity/train_step.safetensors");
+  parity::Report r("train_step");
+  parity::check_train_step(f, r);
+  int checked = 0;
+  for (const auto& l : r.lines()) {
+    EXPECT_TRUE(l.pass) << l.output << ": max |diff| " << l.max_abs << " > tol " << l.tol << " " << l.note;
+    ++checked;
+  }
+  EXPECT_GT(checked, 150);  // every term, intermediate, gradient and Adam step of the fixture
+}
+
+TEST(TrainStep, RejectsBadShapes) {
+  ModelConfig cfg;
+  cfg.hidden_size = 16;
+  cfg.n_layers = 1;
+  cfg.n_words = 10;
+  cfg.n_speakers = 3;
+  HA2GModel model(cfg);
+  auto opt = train::make_optimizers(model, cfg);
+  EXPECT_EQ(opt.gen.size(), 6u);
+  train::StepInputs in;
+  in.spec = torch::zeros({2, 128, 70});
+  in.text = torch::zeros({2, 34}, torch::kInt64);
+  in.target = torch::zeros({2, 34, 27});  // wrong pose dim for TED-Expressive
+  in.vid = torch::ones({2}, torch::kInt64);
+  EXPECT_THROW(train::train_step(model, opt, in), Error);
+  in.target = torch::zeros({1, 34, 126});  // batch of one
+  EXPECT_THROW(train::train_step(model, opt, in), Error);
+}
+
+// ---- checkpoints -----------------------------------------------------------------------------------
+
+namespace {
+struct TinyNet : torch::nn::Module {
+  TinyNet() { fc = register_module("fc", torch::nn::Linear(4, 3)); }
+  torch::nn::Linear fc{nullptr};
+};
+void adam_steps(TinyNet& m, torch::optim::Adam& o, int n, uint64_t seed) {
+  torch::manual_seed(seed);
+  for (int i = 0; i < n; ++i) {
+    o.zero_grad();
+    auto x = torch::randn({5, 4});
+    m.fc->forward(x).pow(2).sum().backward();
+    o.step();
+  }
+}
+}  // namespace
+
+TEST(Checkpoint, RestoresParametersMomentsAndRng) {
+  std::string dir = test::temp_dir("ckpt");
+  auto a = std::make_shared<TinyNet>();
+  torch::optim::Adam oa(a->parameters(), torch::optim::AdamOptions(1e-2).betas({0.5, 0.999}));
+  adam_steps(*a, oa, 3, 1);
+  train::TrainState st;
+  st.next_epoch = 7;
+  st.best_metric = 0.25;
+  st.best_epoch = 5;
+  torch::manual_seed(42);
+  std::string path = dir + "/last.safetensors";
+  train::save_train_state(path, *a, {{"net", &oa, a.get(), {}}}, st);
+  auto after_save = torch::rand({3});  // what the generator yields after the saved point
+
+  auto b = std::make_shared<TinyNet>();
+  torch::optim::Adam ob(b->parameters(), torch::optim::AdamOptions(1e-2).betas({0.5, 0.999}));
+  torch::manual_seed(999);
+  auto got = train::load_train_state(path, *b, {{"net", &ob, b.get(), {}}});
+  EXPECT_EQ(got.next_epoch, 7);
+  EXPECT_EQ(got.best_epoch, 5);
+  EXPECT_DOUBLE_EQ(got.best_metric, 0.25);
+  EXPECT_TRUE(torch::equal(torch::rand({3}), after_save));  // RNG restored
+  EXPECT_TRUE(torch::equal(a->fc->weight, b->fc->weight));
+  // Continuing both gives identical parameters: the Adam moments and step counts came back.
+  adam_steps(*a, oa, 2, 5);
+  adam_steps(*b, ob, 2, 5);
+  EXPECT_TRUE(torch::equal(a->fc->weight, b->fc->weight));
+  EXPECT_TRUE(torch::equal(a->fc->bias, b->fc->bias));
+  // No temporary file is left behind.
+  for (const auto& e : fs::directory_iterator(dir)) EXPECT_EQ(e.path().filename().string(), "last.safetensors");
+
+  // Mismatched module, truncated file and wrong format are errors naming the file.
+  struct Other : torch::nn::Module {
+    Other() { fc = register_module("fc", torch::nn::Linear(4, 2)); }
+    torch::nn::Linear fc{nullptr};
+  };
+  auto c = std::make_shared<Other>();
+  torch::optim::Adam oc(c->parameters(), torch::optim::AdamOptions(1e-2));
+  EXPECT_THROW(train::load_train_state(path, *c, {{"net", &oc, c.get(), {}}}), Error);
+  std::string bytes = read_file(path);
+  write_bytes_atomic(dir + "/torn.safetensors", bytes.substr(0, bytes.size() / 2));
+  EXPECT_THROW(train::load_train_state(dir + "/torn.safetensors", *b, {{"net", &ob, b.get(), {}}}), Error);
+  save_safetensors(dir + "/plain.safetensors", {{"x", torch::zeros({1})}});
+  EXPECT_THROW(train::load_train_state(dir + "/plain.safetensors", *b, {{"net", &ob, b.get(), {}}}), Error);
+  fs::remove_all(dir);
+}
+
+// ---- end to end: a tiny model on a synthetic corpus ---------------------------------------------------
+
+namespace {
+class TrainEndToEnd : public ::testing::Test {
+ protected:
+  static inline std::string root, dataset, setup_error;
+  static void SetUpTestSuite() {
+    root = test::temp_dir("train_e2e");
+    try {
+      data::SynthOptions so;
+      so.minutes = 2.5;
+      so.speakers = 2;
+      so.seed = 7;
+      so.clip_seconds = 7;
+      so.progress = false;
+      data::synth_corpus(root + "/clips", so);
+      data::BuildOptions bo;
+      bo.progress = false;
+      data::build_dataset(root + "/clips", root + "/dataset", bo);
+      dataset = root + "/dataset";
+    } catch (const std::exception& e) {
+      setup_error = e.what();
+    }
+  }
+  static void TearDownTestSuite() { fs::remove_all(root); }
+  void SetUp() override { ASSERT_TRUE(setup_error.empty()) << "synthetic corpus: " << setup_error; }
+
+  static train::TrainOptions options(const std::string& out, int64_t epochs, int64_t limit_train, int64_t limit_val) {
+    train::TrainOptions o;
+    o.config = load_model_config(test::source_dir() + "/configs/tiny.yml");
+    o.config_source = "configs/tiny.yml";
+    // Batches of 8 keep one iteration (dominated by the full-size audio encoder) at a few seconds on 2 cores.
+    apply_config_override(o.config, "batch_size=8");
+    o.data_dir = dataset;
+    o.out_dir = out;
+    o.epochs = epochs;
+    o.seed = 1;
+    o.limit_train = limit_train;
+    o.limit_val = limit_val;
+    o.workers = 2;
+    o.progress = false;
+    o.quiet = true;
+    return o;
+  }
+  static std::vector<nlohmann::json> metrics(const std::string& out) {
+    std::vector<nlohmann::json> v;
+    std::ifstream f(out + "/metrics.jsonl");
+    std::string line;
+    while (std::getline(f, line))
+      if (!line.empty()) v.push_back(nlohmann::json::parse(line));
+    return v;
+  }
+};
+}  // namespace
+
+TEST_F(TrainEndToEnd, ValidationLossFallsBelowFirstEpochAndMeanPose) {
+  const int64_t epochs = 6, limit_train = 96, limit_val = 32;
+  std::string out = root + "/learn";
+  auto s = train::run_training(options(out, epochs, limit_train, limit_val));
+  // Mean-pose baseline: predicting zeros (= the mean pose) on the same validation windows.
+  auto ds = data::Dataset::open(dataset);
+  data::LoaderOptions vo;
+  vo.split = ds->size("val") >= 2 ? "val" : "train";
+  vo.shuffle = false;
+  vo.limit = limit_val;
+  vo.batch_size = std::min<int64_t>(16, std::min<int64_t>(limit_val, ds->size(vo.split)));
+  vo.workers = 0;
+  data::Loader vl(ds, vo);
+  double abs_sum = 0;
+  int64_t n = 0;
+  while (auto b = vl.next()) {
+    abs_sum += b->poses.abs().mean().item<double>() * double(b->size());
+    n += b->size();
+  }
+  ASSERT_GT(n, 0);
+  const double baseline = abs_sum / double(n);
+  std::printf("val L1: first %.4f final %.4f, mean-pose baseline %.4f (%s)\n", s.first_val_loss, s.final_val_loss,
+              baseline, s.line().c_str());
+  EXPECT_EQ(s.epochs_run, epochs);
+  EXPECT_LT(s.final_val_loss, 0.8 * s.first_val_loss);
+  EXPECT_LT(s.final_val_loss, baseline);
+
+  // metrics.jsonl: one object per epoch with the loss terms, then the final validation.
+  auto m = metrics(out);
+  ASSERT_EQ(m.size(), size_t(epochs + 1));
+  for (int64_t e = 0; e < epochs; ++e) {
+    EXPECT_EQ(m[size_t(e)]["epoch"].get<int64_t>(), e);
+    for (const char* k : {"train_loss", "val_loss", "seconds", "train_c_pos", "train_phy", "train_KLD"})
+      EXPECT_TRUE(m[size_t(e)].contains(k)) << k;
+  }
+  // tiny.yml: loss_warmup 1, so the D step and the GAN term start in epoch 2.
+  EXPECT_TRUE(m[2].contains("train_gen"));
+  EXPECT_FALSE(m[1].contains("train_gen"));
+  EXPECT_TRUE(m.back().contains("final"));
+  // Best and periodic checkpoints are loadable model files; the resume state exists.
+  auto best = load_model_file(out + "/best.safetensors");
+  EXPECT_EQ(best.config.hidden_size, 48);
+  EXPECT_TRUE(fs::exists(out + "/checkpoint_002.safetensors"));
+  EXPECT_TRUE(fs::exists(out + "/last.safetensors"));
+  for (const auto& e : fs::directory_iterator(out))
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+}
+
+TEST_F(TrainEndToEnd, ResumeContinuesExactly) {
+  const int64_t limit_train = 16, limit_val = 8;
+  std::string a = root + "/straight", b = root + "/resumed";
+  // loss_warmup 0: the D step runs from epoch 1, so the discriminator's Adam state crosses the resume.
+  auto opts = [&](const std::string& out, int64_t epochs) {
+    auto o = options(out, epochs, limit_train, limit_val);
+    apply_config_override(o.config, "loss_warmup=0");
+    return o;
+  };
+  train::run_training(opts(a, 3));
+  train::run_training(opts(b, 2));
+  // A fresh run must not overwrite an existing one; resuming needs a state.
+  EXPECT_THROW(train::run_training(opts(b, 3)), Error);
+  auto ro = opts(b, 3);
+  ro.resume = true;
+  auto s = train::run_training(ro);
+  EXPECT_EQ(s.first_epoch, 2);
+  EXPECT_EQ(s.epochs_run, 1);
+  auto no = opts(root + "/nothing", 3);
+  no.resume = true;
+  EXPECT_THROW(train::run_training(no), Error);
+
+  // Same parameters, optimizer moments and epoch as the uninterrupted run.
+  auto fa = load_safetensors(a + "/last.safetensors"), fb = load_safetensors(b + "/last.safetensors");
+  EXPECT_EQ(fa.meta("next_epoch"), "3");
+  EXPECT_EQ(fb.meta("next_epoch"), "3");
+  ASSERT_EQ(fa.tensors.size(), fb.tensors.size());
+  for (const auto& [k, t] : fa.tensors) {
+    ASSERT_TRUE(fb.has(k)) << k;
+    if (k == "rng.cpu") continue;
+    EXPECT_TRUE(torch::allclose(t.to(torch::kFloat64), fb.at(k).to(torch::kFloat64), 1e-5, 1e-6)) << k;
+  }
+  auto m = metrics(b);
+  ASSERT_EQ(m.size(), 4u);  // epochs 0, 1, 2 and the final validation
+  for (int e = 0; e < 3; ++e) EXPECT_EQ(m[size_t(e)]["epoch"].get<int64_t>(), e);
+}
+
+TEST_F(TrainEndToEnd, MotionAutoencoderLearns) {
+  train::AeTrainOptions o;
+  o.data_dir = dataset;
+  o.out_dir = root + "/ae";
+  o.epochs = 6;
+  o.batch_size = 16;
+  o.limit_train = 96;
+  o.limit_val = 32;
+  o.progress = false;
+  o.quiet = true;
+  auto s = train::run_ae_training(o);
+  EXPECT_EQ(s.epochs_run, 6);
+  EXPECT_LT(s.best_val_loss, 0.8 * s.first_val_loss) << s.line();
+  nlohmann::json info;
+  auto net = load_fgd_net_file(o.out_dir + "/fgd_net.safetensors", torch::kCPU, &info);
+  EXPECT_EQ(net->options.pose_dim(), 126);
 }

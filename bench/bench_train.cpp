@@ -1,0 +1,73 @@
+// Benchmark: HA2G training iterations per second (full published TED-Expressive config, batch 96 by default)
+// on random inputs, before (epoch 0) and after the GAN warm-up (D step + GAN term).
+// Usage: bench_train [--batch N] [--iters N] [--threads N] [--device cpu|cuda] [--hidden N] [--layers N]
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+#include "common/error.h"
+#include "common/runtime.h"
+#include "model/config.h"
+#include "model/ha2g_model.h"
+#include "train/train_step.h"
+
+using namespace ha2g;
+
+int main(int argc, char** argv) {
+  int64_t batch = 96, iters = 3, hidden = 300, layers = 4;
+  int threads = 0;
+  std::string device = "cpu";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    std::string a = argv[i];
+    if (a == "--batch") batch = std::atoll(argv[i + 1]);
+    else if (a == "--iters") iters = std::atoll(argv[i + 1]);
+    else if (a == "--threads") threads = std::atoi(argv[i + 1]);
+    else if (a == "--device") device = argv[i + 1];
+    else if (a == "--hidden") hidden = std::atoll(argv[i + 1]);
+    else if (a == "--layers") layers = std::atoll(argv[i + 1]);
+    else {
+      std::fprintf(stderr, "unknown option %s\n", a.c_str());
+      return 2;
+    }
+  }
+  try {
+    use_all_cores(threads);
+    torch::Device dev = parse_device(device);
+    torch::manual_seed(0);
+    ModelConfig cfg;  // published TED-Expressive defaults
+    cfg.hidden_size = hidden;
+    cfg.n_layers = layers;
+    cfg.n_words = 2000;
+    cfg.n_speakers = 100;
+    HA2GModel model(cfg);
+    model->to(dev);
+    model->train();
+    auto opt = train::make_optimizers(model, cfg);
+    train::StepInputs in;
+    in.spec = (torch::rand({batch, 128, 70}) * -80).to(dev);
+    in.text = torch::randint(0, cfg.n_words, {batch, 34}, torch::kInt64).to(dev);
+    in.target = (torch::randn({batch, 34, cfg.pose_dim}) * 0.1).to(dev);
+    in.vid = torch::randint(1, cfg.n_speakers, {batch}, torch::kInt64).to(dev);
+    std::printf("bench_train: device %s, %d threads, batch %lld, hidden %lld, layers %lld\n", device.c_str(),
+                torch::get_num_threads(), (long long)batch, (long long)hidden, (long long)layers);
+    for (int64_t epoch : {int64_t(0), cfg.loss_warmup + 1}) {
+      train::StepOptions so;
+      so.epoch = epoch;
+      train::train_step(model, opt, in, so);  // warm-up (allocations, lazy init)
+      if (dev.is_cuda()) torch::cuda::synchronize();
+      auto t0 = std::chrono::steady_clock::now();
+      for (int64_t i = 0; i < iters; ++i) train::train_step(model, opt, in, so);
+      if (dev.is_cuda()) torch::cuda::synchronize();
+      double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / double(iters);
+      std::printf("  %-28s %8.3f s/iteration  %8.4f iterations/s  %8.1f samples/s\n",
+                  epoch > cfg.loss_warmup ? "after warm-up (D step + GAN)" : "warm-up epochs (no D step)", s, 1.0 / s,
+                  double(batch) / s);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
