@@ -1,15 +1,10 @@
 // Adapters from the dataset builder to the audio and text front-ends (see clip_io.h).
 #include "data/clip_io.h"
 
-#include <cctype>
-
 #include "audio/features.h"
 #include "audio/wav.h"
 #include "common/error.h"
-#if __has_include("text/words.h")
 #include "text/words.h"
-#define HA2G_HAVE_WORDS 1
-#endif
 
 namespace ha2g::data {
 
@@ -31,24 +26,12 @@ torch::Tensor clip_log_mel(const std::vector<float>& audio, int sample_rate, int
   return log_mel_db(audio, o).to(torch::kFloat16).contiguous();
 }
 
-std::string normalize_word(const std::string& w) {
-#ifdef HA2G_HAVE_WORDS
-  return ha2g::normalize_word(w);
-#else
-  std::string s = w;
-  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-#endif
-}
+std::string normalize_word(const std::string& w) { return ha2g::normalize_word(w); }
 
 std::vector<WindowRecord::Word> load_words_file(const std::string& path) {
-#ifdef HA2G_HAVE_WORDS
   std::vector<WindowRecord::Word> out;
   for (const auto& w : load_words(path)) out.push_back({w.word, w.start, w.end});
   return out;
-#else
-  fail(path, "word files need the text front-end (text/words.h), not in this build; give the words inline");
-#endif
 }
 
 }  // namespace ha2g::data

@@ -50,6 +50,7 @@ void Loader::start_epoch(int64_t epoch) {
   std::lock_guard<std::mutex> lk(mu_);
   ready_.clear();
   error_ = nullptr;
+  error_batch_ = -1;
   next_claim_ = next_out_ = 0;
   total_ = num_batches();
   stopping_ = false;
@@ -84,8 +85,12 @@ void Loader::worker_loop() {
       std::lock_guard<std::mutex> lk(mu_);
       ready_.emplace(b, std::move(batch));
     } catch (...) {
+      // Keep the error of the earliest failing batch; batches before it still reach the consumer.
       std::lock_guard<std::mutex> lk(mu_);
-      if (!error_) error_ = std::current_exception();
+      if (!error_ || b < error_batch_) {
+        error_ = std::current_exception();
+        error_batch_ = b;
+      }
     }
     cv_.notify_all();
   }
@@ -99,8 +104,8 @@ std::optional<Batch> Loader::next() {
   }
   std::unique_lock<std::mutex> lk(mu_);
   if (next_out_ >= total_) return std::nullopt;
-  cv_.wait(lk, [&] { return error_ != nullptr || ready_.count(next_out_) != 0; });
-  if (error_ && !ready_.count(next_out_)) {
+  cv_.wait(lk, [&] { return (error_ != nullptr && error_batch_ == next_out_) || ready_.count(next_out_) != 0; });
+  if (!ready_.count(next_out_)) {
     auto e = error_;
     lk.unlock();
     stop_workers();

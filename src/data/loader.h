@@ -6,6 +6,8 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <exception>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -88,6 +90,7 @@ class Loader {
   std::vector<std::thread> threads_;
   std::map<int64_t, Batch> ready_;
   std::exception_ptr error_;
+  int64_t error_batch_ = -1;
   int64_t next_claim_ = 0, next_out_ = 0, total_ = 0;
   bool stopping_ = false;
 };

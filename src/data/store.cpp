@@ -359,7 +359,8 @@ std::shared_ptr<const Dataset> Dataset::open(const std::string& dir) {
     mdb_txn_abort(txn);
     throw;
   }
-  mdb_txn_abort(txn);
+  // Committing (not aborting) keeps the table handles opened in this transaction valid for later ones.
+  check_lmdb(mdb_txn_commit(txn), dir, "cannot read dataset");
   ds->sk_ = &skeleton_by_name(ds->meta_.skeleton);
   return ds;
 }
