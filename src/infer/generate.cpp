@@ -1,0 +1,278 @@
+// Long-audio gesture synthesis (see generate.h).
+#include "infer/generate.h"
+
+#include <ATen/CPUGeneratorImpl.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <random>
+#include <unordered_map>
+
+#include "common/error.h"
+#include "common/progress.h"
+#include "skeleton/skeleton.h"
+
+#ifndef HA2G_SOURCE_MODELS_DIR
+#define HA2G_SOURCE_MODELS_DIR ""
+#endif
+
+namespace ha2g {
+
+torch::Tensor log_mel_db_blockwise(const float* x, int64_t n, const MelOptions& o, int64_t block_frames) {
+  require(x != nullptr && n > 0, "audio", "no samples");
+  require(block_frames >= 1, "log_mel_db_blockwise", "block_frames must be ≥ 1");
+  const int64_t hop = o.hop_length;
+  const int64_t T = 1 + n / hop;
+  // Short input: one call (identical by construction).
+  if (T <= block_frames + 2 || o.n_fft != 2 * hop) {
+    MelOptions m = o;
+    torch::Tensor S = mel_power(x, n, m);
+    torch::Tensor db = power_to_db(S, -1.0, o.amin, o.top_db);
+    return o.float16_output ? db.to(torch::kHalf).to(torch::kFloat32) : db;
+  }
+  // Frame f is centred at f·hop with a window of n_fft = 2·hop samples, so frames [f0, f1) need samples
+  // [(f0 − 1)·hop, f1·hop): a segment with that extent, centred with padding as usual, reproduces them
+  // as its local frames 1..(f1 − f0). At the ends of the input the segment's own padding IS the global
+  // padding, so the first block starts at sample 0 (local frame k = global k) and the last one ends at n.
+  torch::Tensor S = torch::empty({o.n_mels, T}, torch::kFloat32);
+  for (int64_t f0 = 0; f0 < T; f0 += block_frames) {
+    // A tiny last block would make a segment too short for reflect padding: fold it into this one.
+    const int64_t f1 = T - (f0 + block_frames) < 4 ? T : f0 + block_frames;
+    const int64_t s0 = f0 == 0 ? 0 : (f0 - 1) * hop;
+    const int64_t s1 = f1 == T ? n : f1 * hop;
+    torch::Tensor part = mel_power(x + s0, s1 - s0, o);
+    const int64_t first = f0 == 0 ? 0 : 1;
+    S.narrow(1, f0, f1 - f0).copy_(part.narrow(1, first, f1 - f0));
+    if (f1 == T) break;
+  }
+  torch::Tensor db = power_to_db(S, -1.0, o.amin, o.top_db);
+  return o.float16_output ? db.to(torch::kHalf).to(torch::kFloat32) : db;
+}
+
+ChunkPlan plan_chunks(int64_t n_samples, int sample_rate, int64_t spec_frames, int64_t n_mels, bool bins_quirk,
+                      int64_t n_poses, int64_t n_pre, double fps, int64_t slice_len, int hop) {
+  require(n_samples > 0 && sample_rate > 0, "audio", "no samples");
+  ChunkPlan p;
+  // The published arithmetic, in the same double operations.
+  const double clip_length = double(n_samples) / double(sample_rate);
+  const double unit_time = double(n_poses) / fps;
+  const double stride_time = double(n_poses - n_pre) / fps;
+  p.n_chunks = clip_length < unit_time ? 1 : int64_t(std::ceil((clip_length - unit_time) / stride_time)) + 1;
+  p.total_frames = n_poses + (n_poses - n_pre) * (p.n_chunks - 1);
+  p.audio_frames = std::clamp<int64_t>(int64_t(std::ceil(clip_length * fps - 1e-9)), 1, p.total_frames);
+  for (int64_t i = 0; i < p.n_chunks; ++i) {
+    const double start_time = double(i) * stride_time;
+    int64_t s = bins_quirk ? int64_t(std::floor(start_time / clip_length * double(n_mels)))
+                           : int64_t(std::floor(start_time * sample_rate / hop));
+    p.spec_start.push_back(std::max<int64_t>(0, s));
+  }
+  (void)spec_frames;
+  (void)slice_len;
+  return p;
+}
+
+std::function<int64_t(const std::string&)> make_word_index(const std::vector<std::string>& words) {
+  if (words.empty()) return nullptr;
+  auto map = std::make_shared<std::unordered_map<std::string, int64_t>>();
+  for (size_t i = 0; i < words.size(); ++i) map->emplace(words[i], int64_t(i));
+  return [map](const std::string& w) -> int64_t {
+    auto it = map->find(w);
+    return it == map->end() ? 3 : it->second;  // UNK
+  };
+}
+
+GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& spec, int64_t n_samples,
+                                         int sample_rate, const GenerateOptions& opt,
+                                         const std::function<void(const ChunkTrace&)>& trace) {
+  const auto t_begin = std::chrono::steady_clock::now();
+  const ModelConfig& cfg = model->config();
+  const int L = model->n_levels();
+  const int64_t n_poses = cfg.n_poses, n_pre = cfg.n_pre_poses, P = cfg.pose_dim;
+  const double fps = double(cfg.motion_resampling_framerate);
+  require(spec.defined() && spec.dim() == 2 && spec.size(0) == cfg.n_mels && spec.size(1) > 0, "spectrogram",
+          "expected (" + std::to_string(cfg.n_mels) + ", T), got " +
+              (spec.defined() ? shape_str(spec.sizes().vec()) : std::string("nothing")));
+  require(!model->is_training(), "generate", "the model must be in eval mode");
+  const torch::Device dev = model->parameters().empty() ? torch::Device(torch::kCPU) : model->parameters()[0].device();
+
+  GenerateResult res;
+  res.plan = plan_chunks(n_samples, sample_rate, spec.size(1), spec.size(0), opt.quirks.spec_slice_bins_quirk,
+                         n_poses, n_pre, fps, cfg.spec_frames);
+  res.audio_seconds = double(n_samples) / sample_rate;
+  const ChunkPlan& plan = res.plan;
+
+  // Random state: one generator for the speaker draw and every ε, so --seed reproduces a run.
+  std::mt19937_64 rng(opt.seed);
+  torch::Generator gen = at::detail::createCPUGenerator(opt.seed);
+  const int64_t n_spk = std::max<int64_t>(cfg.n_speakers, 1);
+  int64_t speaker = opt.speaker;
+  if (speaker < 0 || (speaker == 0 && opt.quirks.speaker0_random)) {
+    const int64_t lo = opt.quirks.speaker0_random ? 0 : std::min<int64_t>(1, n_spk - 1);
+    speaker = std::uniform_int_distribution<int64_t>(lo, n_spk - 1)(rng);
+  }
+  require(speaker < n_spk, "--speaker",
+          "speaker id " + std::to_string(speaker) + " is out of range (the model has " + std::to_string(n_spk) +
+              " speaker rows, ids 0.." + std::to_string(n_spk - 1) + ")");
+  res.speaker = speaker;
+
+  if (opt.eps.defined())
+    require(opt.eps.dim() == 4 && opt.eps.size(0) >= plan.n_chunks && opt.eps.size(1) == L &&
+                opt.eps.size(3) == cfg.z_size,
+            "eps", "expected (n_chunks, levels, 1, z_size), got " + shape_str(opt.eps.sizes().vec()));
+
+  torch::Tensor seed = torch::zeros({1, n_pre, P});
+  if (opt.seed_poses.defined()) {
+    require(opt.seed_poses.dim() == 2 && opt.seed_poses.size(0) >= n_pre && opt.seed_poses.size(1) == P,
+            "seed poses", "expected (≥ " + std::to_string(n_pre) + ", " + std::to_string(P) + "), got " +
+                              shape_str(opt.seed_poses.sizes().vec()));
+    seed = opt.seed_poses.slice(0, 0, n_pre).to(torch::kFloat32).unsqueeze(0).clone();
+    require(torch::isfinite(seed).all().item<bool>(), "seed poses", "contain NaN or Inf");
+  }
+
+  torch::Tensor result = torch::zeros({plan.total_frames, P}, torch::kFloat32);
+  {
+    torch::InferenceMode guard;
+    torch::Tensor spec_cpu = spec.to(torch::kCPU, torch::kFloat32).contiguous();
+    const int64_t T = spec_cpu.size(1), S = cfg.spec_frames;
+    const float silence = spec_cpu.min().item<float>();
+    torch::Tensor vid = torch::full({1}, speaker, torch::kInt64).to(dev);
+    const double unit_time = double(n_poses) / fps, stride_time = double(n_poses - n_pre) / fps;
+    Progress bar("generate", plan.n_chunks, opt.progress);
+
+    for (int64_t i = 0; i < plan.n_chunks; ++i) {
+      // 70-frame slice; past the end of the input it is padded with silence (the spectrogram's floor).
+      const int64_t s0 = plan.spec_start[size_t(i)];
+      torch::Tensor slice = torch::full({cfg.n_mels, S}, silence, torch::kFloat32);
+      const int64_t avail = std::clamp<int64_t>(T - s0, 0, S);
+      if (avail > 0) slice.narrow(1, 0, avail).copy_(spec_cpu.narrow(1, s0, avail));
+
+      const double t0 = double(i) * stride_time;
+      std::vector<int64_t> slots(size_t(n_poses), 0);
+      if (!opt.words.empty() && opt.word_index)
+        slots = frame_word_slots(opt.words, opt.word_index, t0, t0 + unit_time, n_poses, 1.0 / fps);
+      torch::Tensor text = torch::tensor(slots, torch::kInt64).unsqueeze(0);
+
+      CascadeInput in;
+      AudioFeatures feats = model->encode_audio(slice.unsqueeze(0).to(dev), vid);
+      in.audio = model->level_audio(feats);
+      in.text = text.to(dev);
+      in.vid = vid;
+      in.seed = seed.to(dev);
+      if (cfg.z_type != "none") {
+        for (int k = 0; k < L; ++k) {
+          torch::Tensor e;
+          if (opt.eps.defined())
+            e = opt.eps[i][k].reshape({1, cfg.z_size}).to(torch::kFloat32);
+          else if (opt.quirks.eps_in_eval)
+            e = torch::randn({1, cfg.z_size}, gen, torch::kFloat32);
+          else
+            e = torch::zeros({1, cfg.z_size});
+          in.eps.push_back(e.to(dev));
+        }
+      }
+      CascadeOutput out = run_cascade(model, in, opt.quirks);
+      torch::Tensor o = out.final_out()[0].to(torch::kCPU, torch::kFloat32);  // (34, P)
+
+      if (trace) {
+        ChunkTrace ct;
+        ct.index = i;
+        ct.spec_start = s0;
+        ct.text = text;
+        ct.out = &out;
+        trace(ct);
+      }
+      // Seeds of the next chunk: the last n_pre raw frames of this one (before any blending).
+      seed = o.slice(0, n_poses - n_pre, n_poses).unsqueeze(0).clone();
+      const int64_t base = i * (n_poses - n_pre);
+      if (i > 0) {
+        // The published cross-fade in float32: prev·(n−j)/(n+1) + next·(j+1)/(n+1).
+        for (int64_t j = 0; j < n_pre; ++j) {
+          torch::Tensor prev = result[base + j];
+          torch::Tensor next = o[j];
+          result[base + j].copy_(prev.mul(double(n_pre - j)).div(double(n_pre + 1)) +
+                                 next.mul(double(j + 1)).div(double(n_pre + 1)));
+        }
+        result.narrow(0, base + n_pre, n_poses - n_pre).copy_(o.narrow(0, n_pre, n_poses - n_pre));
+      } else {
+        result.narrow(0, 0, n_poses).copy_(o);
+      }
+      bar.step();
+    }
+    bar.finish();
+  }  // InferenceMode
+  res.normalized = opt.trim_to_audio ? result.narrow(0, 0, plan.audio_frames).clone() : result;
+  res.compute_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_begin).count();
+  return res;
+}
+
+GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& samples_16k,
+                                   const GenerateOptions& opt) {
+  const auto t_begin = std::chrono::steady_clock::now();
+  require(!samples_16k.empty(), "audio", "no samples");
+  const ModelConfig& cfg = model->config();
+  constexpr int kRate = 16000;
+  // Shorter input is padded with silence to just under one chunk (34/15 s → 36266 samples: still one chunk
+  // by the published count, and its spectrogram has the 70 frames of a slice).
+  const int64_t min_samples =
+      std::max<int64_t>(int64_t(std::floor(double(cfg.n_poses) / double(cfg.motion_resampling_framerate) * kRate)),
+                        (cfg.spec_frames - 1) * 512);
+  const int64_t n_real = int64_t(samples_16k.size());
+  MelOptions mo;
+  mo.n_mels = int(cfg.n_mels);
+  mo.float16_output = true;  // the dataset's float16 rounding (DESIGN §8)
+  torch::Tensor spec;
+  int64_t n = n_real;
+  if (n_real < min_samples) {
+    std::vector<float> padded(samples_16k);
+    padded.resize(size_t(min_samples), 0.f);
+    n = min_samples;
+    spec = log_mel_db_blockwise(padded.data(), n, mo);
+  } else {
+    spec = log_mel_db_blockwise(samples_16k.data(), n, mo);
+  }
+  GenerateOptions o = opt;
+  GenerateResult r = generate_from_spectrogram(model, spec, n, kRate, o);
+  r.audio_seconds = double(n_real) / kRate;
+  if (opt.trim_to_audio) {
+    const double fps = double(cfg.motion_resampling_framerate);
+    int64_t frames = std::clamp<int64_t>(int64_t(std::ceil(double(n_real) / kRate * fps - 1e-9)), 1,
+                                         r.normalized.size(0));
+    r.normalized = r.normalized.narrow(0, 0, frames).clone();
+    r.plan.audio_frames = frames;
+  }
+  r.compute_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_begin).count();
+  return r;
+}
+
+std::string default_model_path() {
+  namespace fs = std::filesystem;
+  const char* kName = "ha2g_default.safetensors";
+  std::vector<std::string> tried;
+  if (const char* env = std::getenv("HA2G_MODEL"); env && *env) {
+    if (fs::exists(env)) return env;
+    tried.push_back(std::string("$HA2G_MODEL=") + env);
+  }
+  std::vector<fs::path> dirs;
+  std::error_code ec;
+  fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    dirs.push_back(exe.parent_path() / ".." / "models");
+    dirs.push_back(exe.parent_path() / "models");
+    dirs.push_back(exe.parent_path() / ".." / "share" / "ha2g" / "models");
+  }
+  if (std::string(HA2G_SOURCE_MODELS_DIR).size()) dirs.push_back(HA2G_SOURCE_MODELS_DIR);
+  for (const auto& d : dirs) {
+    fs::path p = (d / kName).lexically_normal();
+    if (fs::exists(p, ec)) return p.string();
+    tried.push_back(p.string());
+  }
+  std::string list;
+  for (const auto& t : tried) list += (list.empty() ? "" : ", ") + t;
+  fail("--model", std::string("no model given and no default model found (looked at ") + list +
+                      "); pass --model FILE or set HA2G_MODEL");
+}
+
+}  // namespace ha2g

@@ -1,0 +1,171 @@
+// The generate/say pipeline (see pipeline.h).
+#include "infer/pipeline.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "common/atomic_file.h"
+#include "common/error.h"
+#include "common/runtime.h"
+#include "render/bvh.h"
+#include "render/video.h"
+#include "skeleton/skeleton.h"
+
+namespace ha2g {
+namespace {
+
+// Resolves --speaker: "random", an integer, or a name from the model's speaker vocabulary.
+int64_t resolve_speaker(const std::string& s, const ModelFileInfo& info, int64_t n_speakers) {
+  if (s.empty() || s == "random") return -1;
+  char* end = nullptr;
+  long long v = std::strtoll(s.c_str(), &end, 10);
+  if (end && *end == '\0') {
+    require(v >= 0 && v < n_speakers, "--speaker",
+            "speaker id " + s + " is out of range: this model has ids 0.." + std::to_string(n_speakers - 1) +
+                " (row 0 is untrained; use 1.." + std::to_string(n_speakers - 1) + " or random)");
+    return v;
+  }
+  for (size_t i = 0; i < info.speakers.size(); ++i)
+    if (info.speakers[i] == s) return int64_t(i);
+  fail("--speaker", "unknown speaker '" + s + "' (give an id 1.." + std::to_string(n_speakers - 1) +
+                        ", a name from the model's speaker list, or random)");
+}
+
+// Seed poses → (n_pre, pose_dim) normalized vectors: the last n_pre frames of the file.
+torch::Tensor load_seed_poses(const std::string& path, const Skeleton& sk, int64_t n_pre) {
+  Motion m = load_motion(path);
+  require(m.skeleton == &sk, path, "seed poses are for skeleton " + m.skeleton->name + ", the model uses " + sk.name);
+  torch::Tensor n = m.normalized.defined()
+                        ? m.normalized
+                        : normalize_dir_vec(keypoints_to_dir_vec(m.keypoints, sk).reshape({m.n_frames(), -1}), sk);
+  require(n.size(0) >= 1, path, "no frames");
+  // Fewer frames than needed: repeat the first one in front (a single pose seeds a still start).
+  if (n.size(0) < n_pre) n = torch::cat({n.slice(0, 0, 1).expand({n_pre - n.size(0), n.size(1)}), n});
+  return n.slice(0, n.size(0) - n_pre, n.size(0)).contiguous();
+}
+
+bool has_format(const std::vector<std::string>& f, const char* x) {
+  return std::find(f.begin(), f.end(), x) != f.end();
+}
+
+}  // namespace
+
+std::vector<std::string> parse_formats(const std::string& list) {
+  std::vector<std::string> out;
+  std::stringstream ss(list);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    item.erase(0, item.find_first_not_of(" "));
+    item.erase(item.find_last_not_of(" ") + 1);
+    if (item.empty()) continue;
+    require(item == "json" || item == "npy" || item == "bvh" || item == "mp4", "--formats",
+            "unknown format '" + item + "' (expected json, npy, bvh, mp4)");
+    if (!has_format(out, item.c_str())) out.push_back(item);
+  }
+  require(!out.empty(), "--formats", "no output format given");
+  return out;
+}
+
+PipelineReport run_pipeline(const std::vector<float>& samples_16k, const std::vector<Word>& words,
+                            const nlohmann::json& audio_info, const PipelineOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  PipelineReport rep;
+  require(!samples_16k.empty(), "audio", "no samples");
+  // Fail on an unwritable output folder before any work.
+  ensure_dir(opt.out_dir);
+  for (const auto& f : opt.formats) parse_formats(f);
+
+  const std::string model_path = opt.model_path.empty() ? default_model_path() : opt.model_path;
+  const torch::Device device = parse_device(opt.device);
+  LoadedModel lm = load_model_file(model_path, device);
+  lm.model->eval();
+  ModelConfig cfg = lm.config;
+  for (const auto& q : opt.quirk_overrides) apply_config_override(cfg, "quirks." + q, "--quirk");
+  const Skeleton& sk = config_skeleton(cfg);
+
+  GenerateOptions g;
+  g.quirks = cfg.quirks;
+  g.speaker = resolve_speaker(opt.speaker, lm.info, std::max<int64_t>(cfg.n_speakers, 1));
+  g.seed = opt.seed;
+  g.trim_to_audio = opt.trim_to_audio;
+  g.progress = opt.progress;
+  if (!opt.seed_poses_path.empty()) g.seed_poses = load_seed_poses(opt.seed_poses_path, sk, cfg.n_pre_poses);
+  const double duration = double(samples_16k.size()) / 16000.0;
+  for (const auto& w : words) {
+    if (w.start >= duration) {
+      // Words past the end of the audio cannot land in any window; say so once and carry on.
+      std::fprintf(stderr, "warning: words: '%s' starts at %.2f s, after the end of the audio (%.2f s); ignored\n",
+                   w.word.c_str(), w.start, duration);
+      break;
+    }
+  }
+  g.words = words;
+  g.word_index = make_word_index(lm.info.words);
+  if (!words.empty() && lm.info.words.empty())
+    std::fprintf(stderr, "warning: the model has no word vocabulary; the transcript is not used\n");
+
+  rep.result = generate_from_audio(lm.model, samples_16k, g);
+  const GenerateResult& r = rep.result;
+
+  Motion m = motion_from_normalized(r.normalized, sk, double(cfg.motion_resampling_framerate), opt.bone_lengths);
+  nlohmann::json quirks = nlohmann::json::object();
+  {
+    nlohmann::json cj = config_to_json(cfg);
+    if (cj.contains("quirks")) quirks = cj["quirks"];
+  }
+  m.info["model"] = {{"file", model_path},
+                     {"hint", lm.info.hint},
+                     {"name", cfg.name},
+                     {"dataset", cfg.dataset},
+                     {"hidden_size", cfg.hidden_size},
+                     {"n_layers", cfg.n_layers}};
+  m.info["settings"] = {{"speaker", r.speaker},
+                        {"speaker_name", r.speaker < int64_t(lm.info.speakers.size()) ? lm.info.speakers[size_t(r.speaker)] : ""},
+                        {"seed", opt.seed},
+                        {"seed_poses", opt.seed_poses_path},
+                        {"n_chunks", r.plan.n_chunks},
+                        {"trim_to_audio", opt.trim_to_audio},
+                        {"bone_lengths", bone_lengths_name(opt.bone_lengths)},
+                        {"n_words", words.size()},
+                        {"device", opt.device},
+                        {"quirks", quirks}};
+  m.info["audio"] = audio_info;
+  m.info["audio"]["seconds"] = duration;
+
+  const std::string base = (std::filesystem::path(opt.out_dir) / "gestures").string();
+  if (has_format(opt.formats, "json")) {
+    write_motion_json(base + ".json", m);
+    rep.written.push_back(base + ".json");
+  }
+  if (has_format(opt.formats, "npy")) {
+    write_motion_npy(base + ".npy", m);
+    rep.written.push_back(base + ".npy");
+  }
+  if (has_format(opt.formats, "bvh")) {
+    write_bvh(base + ".bvh", m);
+    rep.written.push_back(base + ".bvh");
+  }
+  if (has_format(opt.formats, "mp4")) {
+    DrawOptions d;
+    d.width = opt.width;
+    d.height = opt.height;
+    VideoOptions v;
+    v.codec = opt.codec;
+    render_video(base + ".mp4", {&m}, {"HA2G"}, 16000,
+                 audio_from_buffer(samples_16k.data(), int64_t(samples_16k.size())), d, v, opt.progress);
+    rep.written.push_back(base + ".mp4");
+  }
+  rep.total_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%.1f s of speech -> %lld frames in %.2f s (%.1fx real time; %.2f s with outputs)",
+                r.audio_seconds, (long long)r.normalized.size(0), r.compute_seconds,
+                r.audio_seconds / std::max(r.compute_seconds, 1e-9), rep.total_seconds);
+  rep.summary = buf;
+  return rep;
+}
+
+}  // namespace ha2g

@@ -1,0 +1,46 @@
+// The `generate` / `say` pipeline shared by the CLI, the benchmark and the end-to-end tests: model
+// loading with the default path, speaker and seed-pose resolution, generation, and writing the outputs
+// (gestures.json / .npy / .bvh / .mp4) into a folder.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "infer/generate.h"
+#include "infer/model_file.h"
+#include "render/motion.h"
+
+namespace ha2g {
+
+struct PipelineOptions {
+  std::string model_path;          // empty = default_model_path()
+  std::string device = "cpu";
+  std::string speaker = "random";  // integer id, a speaker name from the model's vocabulary, or "random"
+  std::string seed_poses_path;     // gestures.json / .npy (keypoints or normalized); its LAST n_pre frames seed
+  uint64_t seed = 0;
+  std::vector<std::string> quirk_overrides;  // "name=true|false" → quirks.<name>
+  bool trim_to_audio = true;
+  std::string out_dir = "out";
+  std::vector<std::string> formats = {"json", "npy", "bvh", "mp4"};
+  BoneLengths bone_lengths = BoneLengths::published;
+  int width = 640, height = 480;
+  std::string codec = "auto";
+  bool progress = true;
+};
+
+// "json,npy" → {"json", "npy"}; Error on an unknown format or an empty list.
+std::vector<std::string> parse_formats(const std::string& list);
+
+struct PipelineReport {
+  GenerateResult result;
+  std::vector<std::string> written;  // paths, in order
+  double total_seconds = 0;
+  std::string summary;               // "12.0 s of speech → 180 frames in 0.9 s (13.3× real time)"
+};
+
+// Loads the model, generates from 16 kHz mono samples (with optional words), writes the outputs.
+// `audio_info` is stored in gestures.json ("audio" block). Checks the output folder is writable before
+// any work. Error (one line) on any problem.
+PipelineReport run_pipeline(const std::vector<float>& samples_16k, const std::vector<Word>& words,
+                            const nlohmann::json& audio_info, const PipelineOptions& opt);
+
+}  // namespace ha2g

@@ -1,0 +1,232 @@
+// Tests of src/infer: block-wise log-mel, the chunk plan, long-audio parity with the published
+// generate_gestures_hierarchy, generation edge cases (silence, short audio, bad ids/seeds) and the
+// generate pipeline end to end (outputs, unwritable folder, default model lookup).
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <random>
+
+#include "audio/features.h"
+#include "common/atomic_file.h"
+#include "common/error.h"
+#include "infer/generate.h"
+#include "infer/model_file.h"
+#include "infer/pipeline.h"
+#include "parity/parity.h"
+#include "render/motion.h"
+#include "testing.h"
+
+namespace fs = std::filesystem;
+using namespace ha2g;
+
+namespace {
+
+std::vector<float> speechlike(int64_t n, uint32_t seed = 1) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> nd(0.f, 0.05f);
+  std::vector<float> x(static_cast<size_t>(n));
+  for (int64_t i = 0; i < n; ++i) {
+    double t = double(i) / 16000;
+    x[size_t(i)] = float(0.3 * std::sin(2 * M_PI * 180 * t) * (0.5 + 0.5 * std::sin(2 * M_PI * 3 * t))) + nd(rng);
+  }
+  return x;
+}
+
+ModelConfig tiny_config() {
+  ModelConfig c;
+  c.hidden_size = 16;
+  c.n_layers = 1;
+  c.dropout_prob = 0;
+  c.n_words = 12;
+  c.n_speakers = 5;
+  return c;
+}
+
+HA2GModel tiny_model() {
+  torch::manual_seed(3);
+  HA2GModel m(tiny_config());
+  m->eval();
+  return m;
+}
+
+}  // namespace
+
+TEST(InferMel, BlockwiseEqualsWholeInput) {
+  auto x = speechlike(16000 * 7 + 123);
+  MelOptions o;
+  o.float16_output = true;
+  torch::Tensor whole = log_mel_db(x, o);
+  for (int64_t block : {37, 100, 2048}) {
+    torch::Tensor b = log_mel_db_blockwise(x.data(), int64_t(x.size()), o, block);
+    ASSERT_EQ(b.sizes(), whole.sizes());
+    EXPECT_TRUE(torch::equal(b, whole)) << "block " << block << " max diff "
+                                        << (b - whole).abs().max().item<double>();
+  }
+}
+
+TEST(InferPlan, PublishedChunkLayoutAndSliceStarts) {
+  // 10 s: 5 chunks, 154 frames; the published starts use the 128 mel bins.
+  ChunkPlan q = plan_chunks(160000, 16000, 313, 128, true);
+  EXPECT_EQ(q.n_chunks, 5);
+  EXPECT_EQ(q.total_frames, 154);
+  EXPECT_EQ(q.audio_frames, 150);
+  EXPECT_EQ(q.spec_start, (std::vector<int64_t>{0, 25, 51, 76, 102}));
+  ChunkPlan f = plan_chunks(160000, 16000, 313, 128, false);
+  EXPECT_EQ(f.spec_start, (std::vector<int64_t>{0, 62, 125, 187, 250}));
+  // Shorter than one window: one chunk; 36266 samples (< 34/15 s) one chunk, 36267 (> 34/15 s) two.
+  EXPECT_EQ(plan_chunks(8000, 16000, 16, 128, false).n_chunks, 1);
+  EXPECT_EQ(plan_chunks(8000, 16000, 16, 128, false).audio_frames, 8);
+  EXPECT_EQ(plan_chunks(36266, 16000, 71, 128, false).n_chunks, 1);
+  EXPECT_EQ(plan_chunks(36267, 16000, 71, 128, false).n_chunks, 2);
+}
+
+TEST(InferParity, LongAudioMatchesPublishedGenerator) {
+  HA2G_REQUIRE_SHARED("parity/long_audio.safetensors");
+  auto fx = parity::load_fixture(test::shared_dir() + "/parity/long_audio.safetensors");
+  parity::Report r("long_audio");
+  auto fn = parity::find_checker(fx.kind);
+  ASSERT_NE(fn, nullptr);
+  fn(fx, r);
+  ASSERT_GE(r.lines().size(), 16u);
+  for (const auto& l : r.lines()) EXPECT_TRUE(l.pass) << l.output << " max " << l.max_abs << " tol " << l.tol << " " << l.note;
+}
+
+TEST(InferGenerate, SilenceShortAudioAndDeterminism) {
+  HA2GModel m = tiny_model();
+  GenerateOptions o;
+  o.speaker = 2;
+  o.seed = 11;
+  // Silence (all zeros) and 0.3 s of audio: padded to one window, no NaN, trimmed to the audio.
+  auto r1 = generate_from_audio(m, std::vector<float>(16000 * 3, 0.f), o);
+  EXPECT_EQ(r1.normalized.size(0), 45);
+  EXPECT_TRUE(torch::isfinite(r1.normalized).all().item<bool>());
+  auto r2 = generate_from_audio(m, speechlike(4800), o);
+  EXPECT_EQ(r2.normalized.size(0), 5);
+  EXPECT_EQ(r2.plan.n_chunks, 1);
+  EXPECT_TRUE(torch::isfinite(r2.normalized).all().item<bool>());
+  auto tiny = generate_from_audio(m, std::vector<float>(10, 0.1f), o);
+  EXPECT_EQ(tiny.normalized.size(0), 1);
+  // Same seed → same output; another seed → different ε → different output.
+  auto x = speechlike(16000 * 5);
+  auto a = generate_from_audio(m, x, o), b = generate_from_audio(m, x, o);
+  EXPECT_TRUE(torch::equal(a.normalized, b.normalized));
+  o.seed = 12;
+  auto c = generate_from_audio(m, x, o);
+  EXPECT_FALSE(torch::equal(a.normalized, c.normalized));
+  EXPECT_EQ(a.normalized.size(0), 75);
+  EXPECT_EQ(a.plan.n_chunks, 3);
+  // Fixed behaviour (ε = 0): independent of the seed.
+  o.quirks.eps_in_eval = false;
+  auto d = generate_from_audio(m, x, o);
+  o.seed = 99;
+  EXPECT_TRUE(torch::equal(d.normalized, generate_from_audio(m, x, o).normalized));
+}
+
+TEST(InferGenerate, CrossFadeJoinsChunks) {
+  HA2GModel m = tiny_model();
+  GenerateOptions o;
+  o.speaker = 1;
+  o.trim_to_audio = false;
+  std::vector<torch::Tensor> raw;
+  auto x = speechlike(16000 * 5);
+  MelOptions mo;
+  mo.float16_output = true;
+  auto spec = log_mel_db(x, mo);
+  auto r = generate_from_spectrogram(m, spec, int64_t(x.size()), 16000, o,
+                                     [&](const ChunkTrace& t) { raw.push_back(t.out->final_out()[0].clone()); });
+  ASSERT_EQ(raw.size(), 3u);
+  EXPECT_EQ(r.normalized.size(0), 34 + 30 * 2);
+  // Chunk 1's first 4 frames are blended with chunk 0's last 4; the rest are chunk 1's own frames.
+  for (int j = 0; j < 4; ++j) {
+    auto expect = raw[0][30 + j] * double(4 - j) / 5 + raw[1][j] * double(j + 1) / 5;
+    EXPECT_LT((r.normalized[30 + j] - expect).abs().max().item<double>(), 1e-6);
+  }
+  EXPECT_TRUE(torch::equal(r.normalized.slice(0, 34, 60), raw[1].slice(0, 4, 30)));
+  EXPECT_TRUE(torch::equal(r.normalized.slice(0, 0, 30), raw[0].slice(0, 0, 30)));
+}
+
+TEST(InferGenerate, BadInputsAreClearErrors) {
+  HA2GModel m = tiny_model();
+  GenerateOptions o;
+  o.speaker = 7;  // the model has 5 rows
+  EXPECT_THROW(generate_from_audio(m, speechlike(16000), o), Error);
+  o.speaker = 1;
+  o.seed_poses = torch::zeros({2, 126});
+  EXPECT_THROW(generate_from_audio(m, speechlike(16000), o), Error);
+  o.seed_poses = torch::full({4, 126}, NAN);
+  EXPECT_THROW(generate_from_audio(m, speechlike(16000), o), Error);
+  o.seed_poses = torch::Tensor();
+  EXPECT_THROW(generate_from_audio(m, {}, o), Error);
+  // Words past the end of the audio are harmless.
+  o.words = {{"hello", 0.2, 0.5}, {"far", 100.0, 101.0}};
+  o.word_index = make_word_index({"<pad>", "<sos>", "<eos>", "<unk>", "hello"});
+  EXPECT_EQ(o.word_index("hello"), 4);
+  EXPECT_EQ(o.word_index("nope"), 3);
+  auto r = generate_from_audio(m, speechlike(16000), o);
+  EXPECT_EQ(r.normalized.size(0), 15);
+}
+
+TEST(InferPipeline, WritesAllOutputsAndFailsCleanly) {
+  std::string dir = test::temp_dir("infer_pipeline");
+  HA2GModel m = tiny_model();
+  ModelFileInfo info;
+  info.hint = "tiny test model";
+  info.words = {"<pad>", "<sos>", "<eos>", "<unk>", "hello", "world", "a", "b", "c", "d", "e", "f"};  // n_words 12
+  info.speakers = {"", "alice", "bob", "carol", "dan"};
+  save_model_file(dir + "/m.safetensors", m, info);
+  PipelineOptions p;
+  p.model_path = dir + "/m.safetensors";
+  p.out_dir = dir + "/out";
+  p.speaker = "bob";
+  p.width = 160;
+  p.height = 120;
+  p.progress = false;
+  auto x = speechlike(16000 * 3);
+  auto rep = run_pipeline(x, {{"hello", 0.1, 0.6}, {"world", 0.7, 1.2}}, {{"file", "synthetic"}}, p);
+  EXPECT_EQ(rep.written.size(), 4u);
+  for (const char* ext : {"json", "npy", "bvh", "mp4"}) EXPECT_TRUE(fs::exists(p.out_dir + "/gestures." + ext)) << ext;
+  EXPECT_EQ(rep.result.speaker, 2);
+  EXPECT_EQ(rep.result.normalized.size(0), 45);
+  Motion back = load_motion(p.out_dir + "/gestures.json");
+  EXPECT_EQ(back.n_frames(), 45);
+  EXPECT_EQ(back.info["settings"]["speaker_name"], "bob");
+  EXPECT_NE(rep.summary.find("real time"), std::string::npos);
+  // Continuing from the previous output as seed poses.
+  p.seed_poses_path = p.out_dir + "/gestures.json";
+  p.formats = {"npy"};
+  p.out_dir = dir + "/out2";
+  EXPECT_NO_THROW(run_pipeline(x, {}, {}, p));
+  // Unknown speaker, unwritable folder, missing model: one-line errors, nothing written.
+  p.speaker = "zoe";
+  EXPECT_THROW(run_pipeline(x, {}, {}, p), Error);
+  p.speaker = "random";
+  fs::create_directories(dir + "/ro");
+  fs::permissions(dir + "/ro", fs::perms::owner_read | fs::perms::owner_exec);
+  p.out_dir = dir + "/ro/sub";
+  if (::geteuid() != 0) EXPECT_THROW(run_pipeline(x, {}, {}, p), Error);
+  fs::permissions(dir + "/ro", fs::perms::owner_all);
+  p.out_dir = dir + "/out3";
+  p.model_path = dir + "/missing.safetensors";
+  EXPECT_THROW(run_pipeline(x, {}, {}, p), Error);
+  EXPECT_FALSE(fs::exists(dir + "/out3/gestures.npy"));
+  EXPECT_THROW(parse_formats("json,gif"), Error);
+  EXPECT_EQ(parse_formats(" bvh, json,bvh"), (std::vector<std::string>{"bvh", "json"}));
+}
+
+TEST(InferPipeline, DefaultModelLookupHonoursEnvironment) {
+  std::string dir = test::temp_dir("infer_default");
+  std::string f = dir + "/x.safetensors";
+  write_bytes_atomic(f, "x");
+  ::setenv("HA2G_MODEL", f.c_str(), 1);
+  EXPECT_EQ(default_model_path(), f);
+  ::setenv("HA2G_MODEL", (dir + "/none.safetensors").c_str(), 1);
+  try {
+    std::string p = default_model_path();  // may exist in a source tree with a shipped model
+    EXPECT_TRUE(fs::exists(p));
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--model"), std::string::npos);
+  }
+  ::unsetenv("HA2G_MODEL");
+}
