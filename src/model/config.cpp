@@ -141,7 +141,7 @@ void apply_yaml_map(ModelConfig& cfg, const YAML::Node& root, const std::string&
       continue;
     }
     bool ok = with_field(cfg, key, [&](auto& field) { set_from_yaml(field, kv.second, key, source); });
-    if (!ok) fail(source, "unknown key '" + key + "'" + yaml_mark(kv.first) + " (see `ha2g config --help` for the keys)");
+    if (!ok) fail(source, "unknown key '" + key + "'" + yaml_mark(kv.first));
   }
 }
 
