@@ -7,6 +7,7 @@
 
 #include "audio/features.h"
 #include "common/error.h"
+#include "data/store.h"
 #include "eval/beat.h"
 #include "eval/evaluator.h"
 #include "eval/metrics.h"
@@ -309,6 +310,120 @@ TEST(BeatConsistency, SweepWritesCsvAndPng) {
   EXPECT_EQ(std::string(sig + 1, 3), "PNG");
   EXPECT_GT(std::filesystem::file_size(dir + "/bc_sweep.png"), 5000u);
   std::filesystem::remove_all(dir);
+}
+
+// ---------------------------------------------------------------- the protocol end to end
+
+// A tiny dataset written directly: `n_val` validation windows of random motion and click audio.
+std::string tiny_dataset(const std::string& dir, int64_t n_val) {
+  const auto& sk = ted_expressive();
+  data::DatasetWriter w(dir, true);
+  data::DatasetMeta meta;
+  meta.skeleton = sk.name;
+  meta.norm_mean_dir_vec = sk.mean_dir_vec;
+  meta.norm_mean_pose = sk.mean_pose;
+  meta.stats.mean_dir_vec = sk.mean_dir_vec;
+  meta.stats.mean_pose = sk.mean_pose;
+  meta.stats.avg_angle = sk.avg_angle;
+  meta.stats.var_angle = sk.var_angle;
+  meta.stats.change_angle = sk.change_angle;
+  for (const char* word : {"hello", "world", "gesture"}) meta.words.add(word);
+  meta.speakers.add("spk_a");
+  meta.speakers.add("spk_b");
+  const auto& g = meta.geometry;
+  auto gen = at::detail::createCPUGenerator(11);
+  for (int64_t i = 0; i < n_val; ++i) {
+    data::WindowRecord r;
+    r.dir_vec = (torch::randn({g.window_frames, sk.pose_dim()}, gen) * 0.1).to(torch::kFloat32);
+    r.keypoints = torch::zeros({g.window_frames, sk.n_joints, 3});
+    auto clicks = click_track({0.3 + 0.1 * double(i % 5), 1.1, 2.0}, double(g.window_audio) / 16000.0);
+    r.audio = torch::tensor(clicks).narrow(0, 0, g.window_audio).to(torch::kFloat16);
+    r.mel = (torch::rand({g.n_mels, g.window_spec}, gen) * -80.0).to(torch::kFloat16);
+    r.word_slots = torch::randint(0, meta.words.size(), {g.n_poses}, gen, torch::TensorOptions().dtype(torch::kInt64));
+    r.speaker = 1 + i % 2;
+    r.vid = r.speaker == 1 ? "spk_a" : "spk_b";
+    r.clip = "clip" + std::to_string(i);
+    r.clip_index = 8;
+    r.start_frame = 0;
+    r.end_frame = g.window_frames;
+    r.start_time = 0;
+    r.end_time = double(g.window_frames) / g.fps;
+    r.words = {{"hello", 0.1, 0.4}, {"world", 0.5, 0.9}};
+    w.add(1, r);
+  }
+  w.finish(meta);
+  return dir;
+}
+
+TEST(Evaluate, TinyModelEndToEnd) {
+  torch::manual_seed(3);
+  auto dir = tiny_dataset(test::temp_dir("eval_ds") + "/ds", 20);
+  auto ds = data::Dataset::open(dir);
+  ModelConfig cfg;
+  cfg.hidden_size = 8;
+  cfg.n_layers = 1;
+  cfg.n_words = ds->meta().words.size();
+  cfg.n_speakers = ds->meta().speakers.size();
+  HA2GModel model(cfg);
+  MotionAE ae(MotionAEOptions(126));
+  EvalOptions o;
+  o.batch_size = 8;
+  o.progress = false;
+  o.workers = 0;
+  o.seed = 5;
+  o.diversity_groups = 3;
+  auto rep = evaluate(model, ae, ds, {}, o);
+  EXPECT_EQ(rep.windows, 16);  // 20 windows, batches of 8, the last partial one dropped
+  EXPECT_EQ(rep.batches, 2);
+  EXPECT_FALSE(rep.fgd.failed);
+  EXPECT_TRUE(std::isfinite(rep.fgd.value));
+  EXPECT_GT(rep.fgd.value, 0.0);
+  EXPECT_GT(rep.l1, 0.0);
+  EXPECT_GE(rep.diversity_batch, 0.0);  // 0 when the random batch permutation is the identity
+  EXPECT_GT(rep.diversity_random.mean, 0.0);
+  EXPECT_EQ(rep.diversity_random.per_group.size(), 3u);
+  EXPECT_EQ(rep.bc_with_mean.samples + rep.bc_with_mean.skipped_no_motion_beat + rep.bc_with_mean.skipped_no_onset,
+            16);
+  auto j = nlohmann::json::parse(rep.to_json().dump());  // valid JSON: no NaN anywhere
+  EXPECT_EQ(j["windows"], 16);
+  EXPECT_TRUE(j["fgd"].is_number());
+  EXPECT_FALSE(rep.table().empty());
+  // Same seed → same numbers.
+  auto rep2 = evaluate(model, ae, ds, {}, o);
+  EXPECT_EQ(rep2.fgd.value, rep.fgd.value);
+  EXPECT_EQ(rep2.diversity_random.per_group, rep.diversity_random.per_group);
+
+  // Bad input: clear errors.
+  MotionAE wrong(MotionAEOptions(27));
+  EXPECT_THROW(evaluate(model, wrong, ds, {}, o), Error);     // autoencoder for another pose size
+  EvalOptions t = o;
+  t.split = "test";
+  EXPECT_THROW(evaluate(model, ae, ds, {}, t), Error);        // zero windows
+  EvalOptions big = o;
+  big.batch_size = 32;
+  EXPECT_THROW(evaluate(model, ae, ds, {}, big), Error);      // no full batch
+  EvalOptions spk = o;
+  spk.speaker = 99;
+  EXPECT_THROW(evaluate(model, ae, ds, {}, spk), Error);      // speaker out of range
+  std::filesystem::remove_all(std::filesystem::path(dir).parent_path());
+}
+
+TEST(Evaluate, AblationConfigMustMatchTheModel) {
+  ModelConfig m, c;
+  EXPECT_NO_THROW(require_same_architecture(m, c, "cfg"));
+  c.holistic = true;
+  EXPECT_THROW(require_same_architecture(m, c, "cfg"), Error);
+  c = m;
+  c.n_pre_poses = 7;
+  EXPECT_THROW(require_same_architecture(m, c, "cfg"), Error);
+  c = m;
+  c.loss_physical_weight = 0;  // a training-only difference is fine
+  c.quirks.bc_add_mean = false;
+  EXPECT_NO_THROW(require_same_architecture(m, c, "cfg"));
+  // Every shipped ablation config parses.
+  for (const char* f : {"ablation_fhigh_only", "ablation_holistic", "ablation_no_phy", "ablation_no_contrastive",
+                        "ablation_m1", "ablation_m4", "ablation_m7"})
+    EXPECT_NO_THROW(load_model_config(test::source_dir() + "/configs/" + f + ".yml")) << f;
 }
 
 // ---------------------------------------------------------------- parity fixtures
