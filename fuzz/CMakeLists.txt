@@ -58,5 +58,7 @@ ha2g_add_fuzz(fuzz_words SOURCES ${HA2G_SRC}/text/words.cpp ${HA2G_FUZZ_COMMON} 
 ha2g_add_fuzz(fuzz_npy TORCH SOURCES ${HA2G_SRC}/io/npy.cpp ${HA2G_FUZZ_COMMON} LIBS nlohmann_json::nlohmann_json)
 ha2g_add_fuzz(fuzz_safetensors TORCH SOURCES ${HA2G_SRC}/io/safetensors.cpp ${HA2G_FUZZ_COMMON}
               LIBS nlohmann_json::nlohmann_json)
-ha2g_add_fuzz(fuzz_pickle SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io/zip_reader.cpp LIBS ha2g_common PkgConfig::LIBZIP)
-ha2g_add_fuzz(fuzz_zip SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io/zip_reader.cpp LIBS ha2g_common PkgConfig::LIBZIP)
+ha2g_add_fuzz(fuzz_pickle TORCH SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io/zip_reader.cpp ${HA2G_FUZZ_COMMON}
+              LIBS PkgConfig::LIBZIP nlohmann_json::nlohmann_json)
+ha2g_add_fuzz(fuzz_zip TORCH SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io/zip_reader.cpp ${HA2G_FUZZ_COMMON}
+              LIBS PkgConfig::LIBZIP nlohmann_json::nlohmann_json)

@@ -48,7 +48,7 @@ ha2g::fuzz::Seeds make_seeds() {
     p.glob("_codecs", "encode").put(1).str("b").str("latin1").put(2).op('\x86').op('R').op('\x87').op('R');
     p.op('(').i(1).i(1).i(2).op('\x86').glob("numpy", "dtype").str("f4").op('\x89').op('\x88').op('\x87').op('R');
     p.op('(').i(3).str("<").op('N').op('N').op('N').op('J').raw("\xff\xff\xff\xff").op('J').raw("\xff\xff\xff\xff").i(0).op('t').op('b');
-    p.op('\x89').get(1).str(std::string("\0\0\x80?\0\0\0\xc2\x80", 9)).get(2).op('\x86').op('R').op('t').op('b');
+    p.op('\x89').get(1).str(std::string("\0\0\xc2\x80?\0\0\0\xc3\x80", 10)).get(2).op('\x86').op('R').op('t').op('b');
     p.op('u');
     s.push_back({"namespace_numpy.pkl", p.done()});
   }

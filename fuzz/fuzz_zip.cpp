@@ -39,11 +39,17 @@ std::string make_zip(const std::vector<std::pair<std::string, std::string>>& fil
   return out;
 }
 
+// A string literal with embedded NULs.
+template <size_t N>
+std::string lit(const char (&s)[N]) {
+  return std::string(s, N - 1);
+}
+
 ha2g::fuzz::Seeds make_seeds() {
   // OrderedDict {'w': tensor (2, 3) over FloatStorage '0' of 6 floats}.
-  const std::string pkl = std::string("\x80\x02" "ccollections\nOrderedDict\nq\x00)Rq\x01(X\x01\x00\x00\x00w", 40) +
-                          "ctorch._utils\n_rebuild_tensor_v2\n((X\x07\x00\x00\x00storage" + "ctorch\nFloatStorage\n" +
-                          std::string("X\x01\x00\x00\x00" "0X\x03\x00\x00\x00" "cpuK\x06tQK\x00K\x02K\x03\x86K\x03K\x01\x86\x89h\x00)RtRu.", 39);
+  const std::string pkl = lit("\x80\x02" "ccollections\nOrderedDict\nq\x00)Rq\x01(X\x01\x00\x00\x00w") +
+                          lit("ctorch._utils\n_rebuild_tensor_v2\n((X\x07\x00\x00\x00storage") + lit("ctorch\nFloatStorage\n") +
+                          lit("X\x01\x00\x00\x00" "0X\x03\x00\x00\x00" "cpuK\x06tQK\x00K\x02K\x03\x86K\x03K\x01\x86\x89h\x00)RtRu.");
   const std::string data(24, '\x01');
   ha2g::fuzz::Seeds s;
   s.push_back({"ckpt_stored.zip", make_zip({{"model/data.pkl", pkl}, {"model/data/0", data}, {"model/version", "3\n"}}, false)});
