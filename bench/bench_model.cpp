@@ -1,6 +1,7 @@
 // Benchmark: one 34-frame window through the full-size TED-Expressive HA2G (hidden 300, 4 layers, random
 // weights) — audio encoder + 6-level cascade — at batch 1 and 96, stock vs fast GRU path; ms per window and
 // peak RSS. Usage: bench_model [--words N] [--speakers N] [--reps N] [--threads N] [--device cpu|cuda]
+//                    [--batches 1,96] [--gru stock,fast] [--warmup 0|1]
 #include <sys/resource.h>
 #include <torch/torch.h>
 
@@ -8,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <vector>
 
 #include "common/error.h"
 #include "common/runtime.h"
@@ -27,7 +29,7 @@ struct Timing {
   double audio_ms = 0, cascade_ms = 0;
 };
 
-Timing run(HA2GModel& m, int64_t B, int reps, GruBackend backend, torch::Device dev) {
+Timing run(HA2GModel& m, int64_t B, int reps, int warmup, GruBackend backend, torch::Device dev) {
   m->set_gru_backend(backend);
   auto spec = (torch::rand({B, 128, 70}) * -80).to(dev);
   auto vid = torch::randint(1, m->config().n_speakers, {B}, torch::kInt64).to(dev);
@@ -37,7 +39,7 @@ Timing run(HA2GModel& m, int64_t B, int reps, GruBackend backend, torch::Device 
     if (dev.is_cuda()) torch::cuda::synchronize();
   };
   Timing t;
-  for (int r = -1; r < reps; ++r) {  // r = -1: warm-up
+  for (int r = -warmup; r < reps; ++r) {  // r < 0: warm-up
     torch::InferenceMode im;
     auto t0 = std::chrono::steady_clock::now();
     auto f = m->encode_audio(spec, vid);
@@ -62,7 +64,8 @@ int main(int argc, char** argv) {
   try {
     int64_t words = 20000, speakers = 1370;
     int reps = 5, threads = 0;
-    std::string device = "cpu";
+    std::string device = "cpu", batches = "1,96", grus = "stock,fast";
+    int warmup = 1;
     for (int i = 1; i + 1 < argc; i += 2) {
       std::string a = argv[i];
       if (a == "--words") words = std::stoll(argv[i + 1]);
@@ -70,6 +73,9 @@ int main(int argc, char** argv) {
       else if (a == "--reps") reps = std::stoi(argv[i + 1]);
       else if (a == "--threads") threads = std::stoi(argv[i + 1]);
       else if (a == "--device") device = argv[i + 1];
+      else if (a == "--batches") batches = argv[i + 1];
+      else if (a == "--gru") grus = argv[i + 1];
+      else if (a == "--warmup") warmup = std::stoi(argv[i + 1]);
       else fail("bench_model", "unknown option " + a);
     }
     use_all_cores(threads);
@@ -86,12 +92,27 @@ int main(int argc, char** argv) {
                 torch::get_num_threads());
     std::printf("%-6s %-6s %12s %14s %14s %14s %10s\n", "batch", "gru", "audio ms", "cascade ms", "total ms",
                 "ms/window", "peakRSS MB");
-    for (int64_t B : {int64_t(1), int64_t(96)}) {
+    auto split = [](const std::string& s) {
+      std::vector<std::string> v;
+      size_t a = 0;
+      while (a <= s.size()) {
+        size_t b = s.find(',', a);
+        if (b == std::string::npos) b = s.size();
+        if (b > a) v.push_back(s.substr(a, b - a));
+        a = b + 1;
+      }
+      return v;
+    };
+    for (const auto& bs : split(batches)) {
+      const int64_t B = std::stoll(bs);
+      require(B >= 1 && B <= 4096, "--batches", "batch sizes must be in [1, 4096]");
       const int r = B == 1 ? reps : std::max(1, reps / 3);
-      for (auto [name, be] : {std::pair{"stock", GruBackend::Stock}, std::pair{"fast", GruBackend::Fast}}) {
-        auto t = run(m, B, r, be, dev);
+      for (const auto& name : split(grus)) {
+        require(name == "stock" || name == "fast", "--gru", "stock or fast");
+        const GruBackend be = name == "stock" ? GruBackend::Stock : GruBackend::Fast;
+        auto t = run(m, B, r, warmup, be, dev);
         const double total = t.audio_ms + t.cascade_ms;
-        std::printf("%-6lld %-6s %12.2f %14.2f %14.2f %14.3f %10.1f\n", (long long)B, name, t.audio_ms, t.cascade_ms,
+        std::printf("%-6lld %-6s %12.2f %14.2f %14.2f %14.3f %10.1f\n", (long long)B, name.c_str(), t.audio_ms, t.cascade_ms,
                     total, total / double(B), peak_rss_mb());
         std::fflush(stdout);
       }
