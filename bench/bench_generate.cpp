@@ -1,0 +1,110 @@
+// Benchmark: real-time factor of long-audio generation with the full-size model (hidden 300, 4 layers,
+// random weights) on 60 s of audio at batch 1, and the peak RSS. Usage:
+//   bench_generate [--seconds 60] [--words 1000] [--threads 0] [--backend auto|stock|fast] [--device cpu]
+// The published Python code gets 2.34x real time; the target here is >= 12x and < 400 MB peak RSS.
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <random>
+#include <string>
+
+#include "common/runtime.h"
+#include "infer/generate.h"
+#include "model/ha2g_model.h"
+
+using namespace ha2g;
+
+namespace {
+double peak_rss_mb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_maxrss) / 1024.0;  // KiB on Linux
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  double seconds = 60;
+  int64_t n_words = 1000;
+  int threads = 0;
+  std::string backend = "auto", device = "cpu";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    std::string k = argv[i], v = argv[i + 1];
+    if (k == "--seconds") seconds = std::stod(v);
+    else if (k == "--words") n_words = std::stoll(v);
+    else if (k == "--threads") threads = std::stoi(v);
+    else if (k == "--backend") backend = v;
+    else if (k == "--device") device = v;
+    else {
+      std::fprintf(stderr, "unknown option %s\n", k.c_str());
+      return 2;
+    }
+  }
+  try {
+    use_all_cores(threads);
+    ModelConfig cfg;  // published TED-Expressive sizes: hidden 300, 4 layers
+    cfg.n_words = n_words;
+    cfg.n_speakers = 1370;
+    torch::manual_seed(0);
+    HA2GModel model(cfg);
+    model->eval();
+    model->set_gru_backend(backend == "stock" ? GruBackend::Stock : backend == "fast" ? GruBackend::Fast : GruBackend::Auto);
+    const torch::Device dev = parse_device(device);
+    model->to(dev);
+
+    std::mt19937 rng(1);
+    std::normal_distribution<float> nd(0.f, 0.05f);
+    std::vector<float> x(size_t(seconds * 16000));
+    for (size_t i = 0; i < x.size(); ++i) {
+      double t = double(i) / 16000;
+      x[i] = float(0.3 * std::sin(2 * M_PI * 180 * t) * (0.5 + 0.5 * std::sin(2 * M_PI * 3 * t))) + nd(rng);
+    }
+    GenerateOptions o;
+    o.speaker = 1;
+    // Warm-up (allocator, kernels), then the timed run.
+    generate_from_audio(model, std::vector<float>(x.begin(), x.begin() + 16000 * 5), o);
+    auto t0 = std::chrono::steady_clock::now();
+    GenerateResult r = generate_from_audio(model, x, o);
+    if (dev.is_cuda()) torch::cuda::synchronize();
+    double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    // Breakdown: the front-end alone.
+    auto t1 = std::chrono::steady_clock::now();
+    MelOptions mo;
+    mo.float16_output = true;
+    log_mel_db_blockwise(x.data(), int64_t(x.size()), mo);
+    double mel_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    std::printf("bench_generate: log-mel of %.0f s: %.2f s; network and chunking: %.2f s\n", seconds, mel_s,
+                el - mel_s);
+    {
+      // Per-chunk split: audio encoder vs the 6-level cascade (5 calls each).
+      torch::InferenceMode g;
+      auto spec = torch::randn({1, cfg.n_mels, 70}).to(dev);
+      auto vid = torch::ones({1}, torch::kInt64).to(dev);
+      auto ta = std::chrono::steady_clock::now();
+      AudioFeatures f;
+      for (int i = 0; i < 5; ++i) f = model->encode_audio(spec, vid);
+      double enc = std::chrono::duration<double>(std::chrono::steady_clock::now() - ta).count() / 5;
+      CascadeInput in;
+      in.audio = model->level_audio(f);
+      in.text = torch::zeros({1, 34}, torch::kInt64).to(dev);
+      in.vid = vid;
+      in.seed = torch::zeros({1, 4, cfg.pose_dim}).to(dev);
+      auto tc = std::chrono::steady_clock::now();
+      for (int i = 0; i < 5; ++i) run_cascade(model, in, cfg.quirks);
+      double cas = std::chrono::duration<double>(std::chrono::steady_clock::now() - tc).count() / 5;
+      std::printf("bench_generate: per chunk: audio encoder %.1f ms, cascade %.1f ms\n", enc * 1e3, cas * 1e3);
+    }
+    std::printf(
+        "bench_generate: %.0f s audio, %lld chunks, %lld frames, hidden %lld x %lld layers, %d threads, backend %s, "
+        "device %s: %.2f s -> %.1fx real time; peak RSS %.0f MB\n",
+        seconds, (long long)r.plan.n_chunks, (long long)r.normalized.size(0), (long long)cfg.hidden_size,
+        (long long)cfg.n_layers, torch::get_num_threads(), backend.c_str(), device.c_str(), el, seconds / el,
+        peak_rss_mb());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

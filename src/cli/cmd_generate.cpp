@@ -1,0 +1,114 @@
+// `ha2g generate` (speech file → gestures) and `ha2g say` (text → espeak-ng speech → gestures).
+#include <cstdio>
+#include <memory>
+
+#include "audio/audio.h"
+#include "cli/command.h"
+#include "common/atomic_file.h"
+#include "common/runtime.h"
+#include "infer/pipeline.h"
+#include "text/tts.h"
+#include "text/words.h"
+
+namespace ha2g::cli {
+namespace {
+
+struct CommonArgs {
+  PipelineOptions p;
+  std::string formats = "json,npy,bvh,mp4", bone_lengths = "published";
+  bool quiet = false, no_trim = false;
+  int threads = 0;
+};
+
+void add_common(CLI::App& app, CommonArgs& a) {
+  app.add_option("--model", a.p.model_path,
+                 "model file (.safetensors); default: $HA2G_MODEL or models/ha2g_default.safetensors beside the "
+                 "executable or in the source tree");
+  app.add_option("--speaker", a.p.speaker, "speaker (style) id, a speaker name of the model, or random")
+      ->default_val("random");
+  app.add_option("--seed-poses", a.p.seed_poses_path,
+                 "gestures.json or .npy (keypoints T×43×3 or normalized T×126): its last 4 frames seed the start");
+  app.add_option("--seed", a.p.seed, "random seed (speaker draw and the speaker-VAE epsilon)")->default_val(0);
+  app.add_option("--out", a.p.out_dir, "output folder")->default_val("out");
+  app.add_option("--formats", a.formats, "comma-separated: json,npy,bvh,mp4")->default_val("json,npy,bvh,mp4");
+  app.add_option("--device", a.p.device, "cpu | cuda | cuda:N")->default_val("cpu");
+  app.add_option("--quirk", a.p.quirk_overrides,
+                 "override a published-behaviour switch, e.g. --quirk spec_slice_bins_quirk=false (repeatable)");
+  app.add_flag("--no-trim", a.no_trim, "keep all 34+30(N-1) frames as the published code returns (default: trim to the audio)");
+  app.add_option("--bone-lengths", a.bone_lengths,
+                 "published (keypoints from out+mean as given) | rigid (unit directions, table bone lengths)")
+      ->default_val("published");
+  app.add_option("--width", a.p.width, "video width per panel")->default_val(640);
+  app.add_option("--height", a.p.height, "video height")->default_val(480);
+  app.add_option("--codec", a.p.codec, "video codec: auto | h264 | mpeg4")->default_val("auto");
+  app.add_option("--threads", a.threads, "CPU threads (0 = all cores)")->default_val(0);
+  app.add_flag("-q,--quiet", a.quiet, "no progress bars");
+}
+
+int finish(const CommonArgs& a, const std::vector<float>& samples, const std::vector<Word>& words,
+           const nlohmann::json& audio_info) {
+  use_all_cores(a.threads);
+  PipelineOptions p = a.p;
+  p.formats = parse_formats(a.formats);
+  p.bone_lengths = parse_bone_lengths(a.bone_lengths);
+  p.trim_to_audio = !a.no_trim;
+  p.progress = !a.quiet;
+  PipelineReport rep = run_pipeline(samples, words, audio_info, p);
+  for (const auto& w : rep.written) std::printf("wrote %s\n", w.c_str());
+  std::printf("%s\n", rep.summary.c_str());
+  return 0;
+}
+
+Command generate_cmd(
+    "generate",
+    "Generate gestures for speech of any length: gestures.json/.npy/.bvh/.mp4 in --out.\n"
+    "The log-mel of the whole input is computed once; 34-frame windows at a 2 s stride are generated in turn,\n"
+    "each seeded by the previous one and cross-faded over 4 frames (DESIGN §8).",
+    [](CLI::App& app) {
+      auto a = std::make_shared<CommonArgs>();
+      auto audio = std::make_shared<std::string>();
+      auto words = std::make_shared<std::string>();
+      auto resampler = std::make_shared<std::string>("resampy");
+      app.add_option("--audio", *audio, "speech file (wav/flac/ogg, any rate, mono or stereo)")->required();
+      app.add_option("--words", *words, "word timings: Praat TextGrid, JSON or TSV (optional)");
+      app.add_option("--resampler", *resampler, "resampy (librosa 0.8.1, default) | resampy-0.4.2 | soxr_hq (fast)")
+          ->default_val("resampy");
+      add_common(app, *a);
+      return [=]() {
+        std::vector<float> samples = load_audio_16k(*audio, parse_resampler(*resampler, "--resampler"));
+        std::vector<Word> w;
+        if (!words->empty()) w = load_words(*words);
+        return finish(*a, samples, w, {{"file", *audio}, {"words_file", *words}, {"resampler", *resampler}});
+      };
+    });
+
+Command say_cmd(
+    "say",
+    "Speak TEXT with espeak-ng (its word events give the word timings) and generate gestures for it;\n"
+    "writes speech.wav besides the outputs of `generate`.",
+    [](CLI::App& app) {
+      auto a = std::make_shared<CommonArgs>();
+      auto text = std::make_shared<std::string>();
+      auto so = std::make_shared<SpeechOptions>();
+      app.add_option("text", *text, "the text to speak")->required();
+      app.add_option("--voice", so->voice, "espeak-ng voice (en-us, en, de, ...)")->default_val("en-us");
+      app.add_option("--rate", so->rate_wpm, "speaking rate, words per minute")->default_val(160);
+      add_common(app, *a);
+      return [=]() {
+        Speech s = speak(*text, *so, 16000);
+        ensure_dir(a->p.out_dir);
+        const std::string wav = a->p.out_dir + "/speech.wav";
+        write_wav(wav, s.samples, s.sample_rate);
+        std::printf("wrote %s (%.1f s, %zu words)\n", wav.c_str(), s.duration_s(), s.words.size());
+        std::vector<Word> w;
+        for (const auto& x : s.words) {
+          Word n = x;
+          n.word = normalize_word(x.word);
+          if (!n.word.empty()) w.push_back(n);
+        }
+        return finish(*a, s.samples, w, {{"file", wav}, {"text", *text}, {"voice", so->voice}});
+      };
+    });
+
+}  // namespace
+}  // namespace ha2g::cli

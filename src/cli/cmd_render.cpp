@@ -1,0 +1,67 @@
+// `ha2g render`: any motion file (gestures.json / .npy) → MP4 with the speech, optionally side by side.
+#include <cstdio>
+#include <memory>
+
+#include "audio/audio.h"
+#include "cli/command.h"
+#include "common/error.h"
+#include "render/draw.h"
+#include "render/motion.h"
+#include "render/video.h"
+
+namespace ha2g::cli {
+namespace {
+
+Command render_cmd(
+    "render",
+    "Render a motion (gestures.json, or .npy of keypoints T×J×3 / normalized vectors T×126) to an MP4\n"
+    "with the speech muxed in; --side-by-side adds a second motion in a panel to the right;\n"
+    "--png-frame N writes one frame as PNG instead.",
+    [](CLI::App& app) {
+      auto motion = std::make_shared<std::string>();
+      auto audio = std::make_shared<std::string>();
+      auto out = std::make_shared<std::string>();
+      auto other = std::make_shared<std::string>();
+      auto codec = std::make_shared<std::string>("auto");
+      auto width = std::make_shared<int>(640), height = std::make_shared<int>(480);
+      auto png = std::make_shared<int64_t>(-1);
+      auto quiet = std::make_shared<bool>(false);
+      app.add_option("--motion", *motion, "gestures.json or .npy")->required();
+      app.add_option("--audio", *audio, "speech to mux in (optional)");
+      app.add_option("--out", *out, "output .mp4 (or .png with --png-frame)")->required();
+      app.add_option("--side-by-side", *other, "a second motion shown to the right");
+      app.add_option("--codec", *codec, "auto | h264 | mpeg4")->default_val("auto");
+      app.add_option("--width", *width, "panel width")->default_val(640);
+      app.add_option("--height", *height, "panel height")->default_val(480);
+      app.add_option("--png-frame", *png, "write frame N as a PNG instead of a video");
+      app.add_flag("-q,--quiet", *quiet, "no progress bar");
+      return [=]() {
+        Motion a = load_motion(*motion);
+        DrawOptions d;
+        d.width = *width;
+        d.height = *height;
+        if (*png >= 0) {
+          require(*png < a.n_frames(), "--png-frame",
+                  "frame " + std::to_string(*png) + " is past the end (" + std::to_string(a.n_frames()) + " frames)");
+          write_frame_png(*out, a, *png, d);
+          std::printf("wrote %s\n", out->c_str());
+          return 0;
+        }
+        std::vector<Motion> ms{a};
+        if (!other->empty()) ms.push_back(load_motion(*other));
+        std::vector<const Motion*> ptrs;
+        for (auto& m : ms) ptrs.push_back(&m);
+        std::vector<float> samples;
+        if (!audio->empty()) samples = load_audio_16k(*audio, Resampler::kSoxrHQ);  // playback only: fast path
+        VideoOptions v;
+        v.codec = *codec;
+        render_video(*out, ptrs, other->empty() ? std::vector<std::string>{} : std::vector<std::string>{"A", "B"},
+                     samples.empty() ? 0 : 16000, samples.empty() ? AudioSource() : audio_from_buffer(samples.data(), int64_t(samples.size())),
+                     d, v, !*quiet);
+        std::printf("wrote %s (%lld frames)\n", out->c_str(), (long long)a.n_frames());
+        return 0;
+      };
+    });
+
+}  // namespace
+}  // namespace ha2g::cli
