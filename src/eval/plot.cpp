@@ -61,7 +61,7 @@ void draw_series(cairo_t* cr, const Frame& f, const std::vector<SweepPoint>& pts
 
 void write_sweep_png(const std::string& path, const std::vector<SweepPoint>& points, const std::string& title) {
   require(!points.empty(), path, "no sweep points to plot");
-  const int W = 900, H = 560;
+  const int W = 960, H = 560;
   cairo_surface_t* surf = cairo_image_surface_create(CAIRO_FORMAT_ARGB32, W, H);
   cairo_t* cr = cairo_create(surf);
   cairo_set_source_rgb(cr, 1, 1, 1);
@@ -72,7 +72,7 @@ void write_sweep_png(const std::string& path, const std::vector<SweepPoint>& poi
   for (const auto& p : points) tmax = std::max(tmax, p.threshold);
   // x axis from 0 to the last threshold rounded up to a multiple of 0.05 (0.30 for the standard sweep).
   const double xmax = std::max(0.05, std::ceil(tmax / 0.05 - 1e-9) * 0.05);
-  Frame f{80, 50, double(W) - 80 - 200, double(H) - 50 - 70, 0.0, xmax, 0.0, 1.0};
+  Frame f{80, 50, double(W) - 80 - 240, double(H) - 50 - 70, 0.0, xmax, 0.0, 1.0};  // right margin: legend
 
   // Grid and ticks.
   cairo_set_font_size(cr, 13);
