@@ -624,4 +624,11 @@ TEST(Synth, CorpusBuildsEndToEnd) {
   EXPECT_TRUE(read_file(dir + "/cli1/clips/clips.jsonl") == read_file(dir + "/cli2/clips/clips.jsonl"));
   EXPECT_TRUE(read_file(dir + "/cli1/clips/spk0_000.npy") == read_file(dir + "/cli2/clips/spk0_000.npy"));
   EXPECT_TRUE(read_file(dir + "/cli1/clips/spk0_000.wav") == read_file(dir + "/cli2/clips/spk0_000.wav"));
+  ASSERT_EQ(test::run(exe + " dataset build -q --resampler soxr_hq --clips " + dir + "/cli1/clips --out " + dir + "/cli1/ds", &out), 0) << out;
+  EXPECT_NE(out.find("rejected windows"), std::string::npos) << out;
+  ASSERT_EQ(test::run(exe + " dataset info " + dir + "/cli1/ds", &out), 0) << out;
+  EXPECT_NE(out.find("windows: train"), std::string::npos) << out;
+  EXPECT_NE(out.find("mean_dir_vec"), std::string::npos) << out;
+  EXPECT_NE(test::run(exe + " dataset info " + dir + "/cli1/clips", &out), 0);
+  EXPECT_EQ(out.rfind("error: ", 0), 0u) << out;
 }
