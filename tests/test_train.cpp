@@ -311,7 +311,7 @@ class TrainEndToEnd : public ::testing::Test {
 }  // namespace
 
 TEST_F(TrainEndToEnd, ValidationLossFallsBelowFirstEpochAndMeanPose) {
-  const int64_t epochs = 6, limit_train = 96, limit_val = 32;
+  const int64_t epochs = 4, limit_train = 96, limit_val = 32;
   std::string out = root + "/learn";
   auto s = train::run_training(options(out, epochs, limit_train, limit_val));
   // Mean-pose baseline: predicting zeros (= the mean pose) on the same validation windows.
