@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Reproduces the shipped demo model models/ha2g_default.safetensors: synthetic espeak-ng corpus →
+# dataset → `ha2g train` with configs/default_model.yml → float16 copy of the best checkpoint.
+# Usage: scripts/train_default_model.sh [WORK_DIR]   (after scripts/setup.sh; ~15 min on 2 cores)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+work=${1:-/tmp/ha2g_default_model}
+minutes=${HA2G_SYNTH_MINUTES:-12}
+rm -rf "$work"
+mkdir -p "$work"
+build/ha2g dataset synth --out "$work/synth" --minutes "$minutes" --speakers 4 --seed 7
+build/ha2g train --config configs/default_model.yml --data "$work/synth/dataset" --out "$work/run" --seed 7 \
+  ${HA2G_TRAIN_ARGS:-}
+mkdir -p models
+build/ha2g model convert "$work/run/best.safetensors" --float16 --out models/ha2g_default.safetensors
+ls -la models/ha2g_default.safetensors
