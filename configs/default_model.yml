@@ -6,7 +6,7 @@ dataset: ted_expressive
 n_layers: 2
 hidden_size: 64
 dropout_prob: 0.1
-epochs: 12
+epochs: 5
 batch_size: 32
 loss_warmup: 4
 loader_workers: 2

@@ -5,12 +5,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 work=${1:-/tmp/ha2g_default_model}
-minutes=${HA2G_SYNTH_MINUTES:-12}
+minutes=${HA2G_SYNTH_MINUTES:-8}
 rm -rf "$work"
 mkdir -p "$work"
-build/ha2g dataset synth --out "$work/synth" --minutes "$minutes" --speakers 4 --seed 7
-build/ha2g train --config configs/default_model.yml --data "$work/synth/dataset" --out "$work/run" --seed 7 \
+build/ha2g dataset synth --out "$work/synth" --minutes "$minutes" --speakers 3 --seed 7
+OPENBLAS_NUM_THREADS=1 build/ha2g train --config configs/default_model.yml --data "$work/synth/dataset" --out "$work/run" --seed 7 --epochs 5 --threads 1 \
   ${HA2G_TRAIN_ARGS:-}
 mkdir -p models
-build/ha2g model convert "$work/run/best.safetensors" --float16 --out models/ha2g_default.safetensors
+build/ha2g model convert "$work/run/best.safetensors" --float16 --no-discriminator --out models/ha2g_default.safetensors
 ls -la models/ha2g_default.safetensors

@@ -48,10 +48,17 @@ void Progress::step(int64_t n, const std::string& extra) {
 void Progress::finish(const std::string& extra) {
   if (finished_) return;
   finished_ = true;
-  if (enabled_) draw(true, extra);
+  if (!enabled_) return;
+  // A log already has the 100% line from step(); a terminal only needs the line ended.
+  if (drawn_done_ == done_ && extra.empty()) {
+    if (tty_) std::fputc('\n', stderr);
+    return;
+  }
+  draw(true, extra);
 }
 
 void Progress::draw(bool final_line, const std::string& extra) {
+  drawn_done_ = done_;
   double el = elapsed_s();
   double frac = total_ > 0 ? double(done_) / double(total_) : 1.0;
   if (frac > 1) frac = 1;
