@@ -42,6 +42,9 @@ inline float dot(const float* a, const float* b, int64_t n) {
 // y (R, N) = x (R, K) · wᵀ + b with w (N, K), all row-major float32. The BLAS that a distribution's
 // LibTorch links can be the reference BLAS, whose GEMV/GEMM on these small shapes is far slower than this
 // plain kernel; the result differs from BLAS only in summation order.
+// Off: with OpenBLAS (scripts/deps.txt) BLAS is ~4x faster than these kernels on this model's shapes.
+constexpr bool kPlainKernels = false;
+
 void linear_rows(const float* x, int64_t R, int64_t K, const float* w, const float* b, int64_t N, float* y) {
   const int64_t grain = std::max<int64_t>(1, (int64_t(1) << 17) / std::max<int64_t>(K, 1));
   at::parallel_for(0, R * N, grain, [&](int64_t i0, int64_t i1) {
@@ -66,7 +69,7 @@ void gru_direction(const torch::Tensor& gi, const torch::Tensor& w_hh, const tor
   for (int64_t s = 0; s < T; ++s) {
     const int64_t t = reverse ? T - 1 - s : s;
     if (fused) {
-      linear_rows(h.data_ptr<float>(), B, H, w_hh.data_ptr<float>(), b_hh.data_ptr<float>(), 3 * H, gh.data_ptr<float>());
+      torch::addmm_out(gh, b_hh, h, w_t);  // BLAS GEMV/GEMM (OpenBLAS: a dependency of the project)
       // r, z, n gates fused into one pass over (B, H), torch's arithmetic:
       // r = σ(x_r + h_r), z = σ(x_z + h_z), n = tanh(x_n + r·h_n), h' = (1 − z)·n + z·h.
       const float* gip = gi.data_ptr<float>();
@@ -130,7 +133,7 @@ torch::Tensor fast_gru_forward(torch::nn::GRU& gru, const torch::Tensor& x_in) {
       const auto& b_hh = params["bias_hh" + sfx];
       // All frames' input projections in one matmul.
       torch::Tensor gi;
-      if (flat.device().is_cpu() && flat.scalar_type() == torch::kFloat32 && w_ih.is_contiguous() &&
+      if (kPlainKernels && flat.device().is_cpu() && flat.scalar_type() == torch::kFloat32 && w_ih.is_contiguous() &&
           b_ih.is_contiguous() && w_hh.is_contiguous() && b_hh.is_contiguous()) {
         gi = torch::empty({B, T, 3 * H}, flat.options());
         linear_rows(flat.data_ptr<float>(), B * T, flat.size(1), w_ih.data_ptr<float>(), b_ih.data_ptr<float>(), 3 * H,
