@@ -1,11 +1,6 @@
 # Benchmarks (not tests): bench_*.cpp, each a standalone program.
 file(GLOB HA2G_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
-set(bench_libs ha2g_common ha2g_io)
-foreach(l ha2g_skeleton ha2g_audio ha2g_text ha2g_model ha2g_data ha2g_train ha2g_infer ha2g_eval ha2g_render ha2g_convert)
-  if(TARGET ${l})
-    list(APPEND bench_libs ${l})
-  endif()
-endforeach()
+set(bench_libs ${HA2G_LIBS})
 foreach(src ${HA2G_BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})

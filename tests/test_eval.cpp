@@ -12,6 +12,7 @@
 #include "eval/evaluator.h"
 #include "eval/metrics.h"
 #include "parity/checks.h"
+#include "render/plot.h"
 #include "skeleton/skeleton.h"
 #include "testing.h"
 
@@ -296,7 +297,7 @@ TEST(BeatConsistency, SweepWritesCsvAndPng) {
   }
   auto dir = test::temp_dir("eval_sweep");
   write_sweep_csv(dir + "/bc_sweep.csv", sweep.points());
-  write_sweep_png(dir + "/bc_sweep.png", sweep.points());
+  write_line_plot_png(dir + "/bc_sweep.png", sweep_plot(sweep.points()));
   std::ifstream csv(dir + "/bc_sweep.csv");
   std::string line;
   int lines = 0;

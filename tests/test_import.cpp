@@ -373,7 +373,7 @@ TEST(ZipReader, FromMemoryAndLimits) {
 
 // ---------------- HA2G mapping (convert/) and the CLI ----------------
 #ifdef HA2G_HAVE_CONVERT
-#include "infer/model_file.h"
+#include "modelfile/model_file.h"
 #include "model/ha2g_model.h"
 #include "model/weights.h"
 

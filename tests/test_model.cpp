@@ -5,10 +5,11 @@
 #include <fstream>
 
 #include "common/error.h"
-#include "infer/model_file.h"
+#include "modelfile/model_file.h"
 #include "io/safetensors.h"
 #include "model/config.h"
 #include "model/discriminator.h"
+#include "model/motion_ae.h"
 #include "model/gru.h"
 #include "model/ha2g_model.h"
 #include "model/weights.h"

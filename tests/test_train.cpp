@@ -11,7 +11,7 @@
 #include "data/build.h"
 #include "data/loader.h"
 #include "data/synth.h"
-#include "infer/model_file.h"
+#include "modelfile/model_file.h"
 #include "io/safetensors.h"
 #include "model/config.h"
 #include "model/ha2g_model.h"

@@ -11,8 +11,9 @@
 #include "common/runtime.h"
 #include "data/store.h"
 #include "eval/evaluator.h"
-#include "infer/model_file.h"
+#include "modelfile/model_file.h"
 #include "render/motion.h"
+#include "render/plot.h"
 
 namespace ha2g::cli {
 namespace {
@@ -24,7 +25,7 @@ void write_sweep_files(const std::string& out_dir, const std::vector<eval::Sweep
   ensure_dir(out_dir);
   const std::string csv = join(out_dir, "bc_sweep.csv"), png = join(out_dir, "bc_sweep.png");
   eval::write_sweep_csv(csv, sweep);
-  eval::write_sweep_png(png, sweep, title);
+  write_line_plot_png(png, eval::sweep_plot(sweep, title));
   std::printf("wrote %s\nwrote %s\n", csv.c_str(), png.c_str());
 }
 

@@ -6,7 +6,7 @@
 #include "cli/command.h"
 #include "common/atomic_file.h"
 #include "common/runtime.h"
-#include "infer/pipeline.h"
+#include "app/pipeline.h"
 #include "text/tts.h"
 #include "text/words.h"
 

@@ -4,7 +4,7 @@
 
 #include "cli/command.h"
 #include "common/error.h"
-#include "infer/model_file.h"
+#include "modelfile/model_file.h"
 #include "model/config.h"
 
 namespace ha2g::cli {

@@ -6,8 +6,9 @@
 #include <set>
 
 #include "common/error.h"
-#include "infer/model_file.h"
+#include "modelfile/model_file.h"
 #include "model/discriminator.h"
+#include "model/motion_ae.h"
 #include "model/ha2g_model.h"
 
 namespace ha2g::convert {

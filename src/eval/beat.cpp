@@ -158,4 +158,20 @@ void write_sweep_csv(const std::string& path, const std::vector<SweepPoint>& poi
   });
 }
 
+LinePlot sweep_plot(const std::vector<SweepPoint>& points, const std::string& title) {
+  LinePlot p;
+  p.title = title.empty() ? "BC vs. motion-beat threshold" : title;
+  p.x_label = "motion-beat threshold";
+  p.y_label = "Beat Consistency (BC)";
+  PlotSeries with{"angles + mean dir vec", {}, {}, false}, without{"angles without mean", {}, {}, true};
+  for (const auto& pt : points) {
+    with.x.push_back(pt.threshold);
+    with.y.push_back(pt.with_mean.defined() ? pt.with_mean.value() : NAN);
+    without.x.push_back(pt.threshold);
+    without.y.push_back(pt.without_mean.defined() ? pt.without_mean.value() : NAN);
+  }
+  p.series = {with, without};
+  return p;
+}
+
 }  // namespace ha2g::eval

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "common/plot.h"
 #include "skeleton/skeleton.h"
 
 namespace ha2g::eval {
@@ -81,7 +82,8 @@ class BeatSweep {
 // CSV "threshold,bc_with_mean,bc_without_mean,samples_with_mean,samples_without_mean,onsets_with_mean,
 // onsets_without_mean" (atomic write).
 void write_sweep_csv(const std::string& path, const std::vector<SweepPoint>& points);
-// PNG line plot of both variants against the threshold, drawn with cairo (atomic write).
-void write_sweep_png(const std::string& path, const std::vector<SweepPoint>& points, const std::string& title = "");
+// The sweep as a plot (both variants against the threshold; render/plot.h draws it). Thresholds where no
+// sample had a motion beat are gaps, never zeros.
+LinePlot sweep_plot(const std::vector<SweepPoint>& points, const std::string& title = "");
 
 }  // namespace ha2g::eval

@@ -14,6 +14,7 @@
 #include "eval/metrics.h"
 #include "model/config.h"
 #include "model/discriminator.h"
+#include "model/motion_ae.h"
 #include "model/ha2g_model.h"
 
 namespace ha2g::data {

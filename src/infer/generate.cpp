@@ -6,18 +6,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
-#include <filesystem>
 #include <random>
 #include <unordered_map>
 
 #include "common/error.h"
 #include "common/progress.h"
 #include "skeleton/skeleton.h"
-
-#ifndef HA2G_SOURCE_MODELS_DIR
-#define HA2G_SOURCE_MODELS_DIR ""
-#endif
 
 namespace ha2g {
 
@@ -245,34 +239,6 @@ GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& s
   }
   r.compute_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_begin).count();
   return r;
-}
-
-std::string default_model_path() {
-  namespace fs = std::filesystem;
-  const char* kName = "ha2g_default.safetensors";
-  std::vector<std::string> tried;
-  if (const char* env = std::getenv("HA2G_MODEL"); env && *env) {
-    if (fs::exists(env)) return env;
-    tried.push_back(std::string("$HA2G_MODEL=") + env);
-  }
-  std::vector<fs::path> dirs;
-  std::error_code ec;
-  fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    dirs.push_back(exe.parent_path() / ".." / "models");
-    dirs.push_back(exe.parent_path() / "models");
-    dirs.push_back(exe.parent_path() / ".." / "share" / "ha2g" / "models");
-  }
-  if (std::string(HA2G_SOURCE_MODELS_DIR).size()) dirs.push_back(HA2G_SOURCE_MODELS_DIR);
-  for (const auto& d : dirs) {
-    fs::path p = (d / kName).lexically_normal();
-    if (fs::exists(p, ec)) return p.string();
-    tried.push_back(p.string());
-  }
-  std::string list;
-  for (const auto& t : tried) list += (list.empty() ? "" : ", ") + t;
-  fail("--model", std::string("no model given and no default model found (looked at ") + list +
-                      "); pass --model FILE or set HA2G_MODEL");
 }
 
 }  // namespace ha2g

@@ -80,8 +80,4 @@ GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& s
 // Vocabulary lookup for GenerateOptions::word_index: index in `words` or UNK (3); PAD (0) without a vocabulary.
 std::function<int64_t(const std::string&)> make_word_index(const std::vector<std::string>& words);
 
-// Default model location when --model is omitted: $HA2G_MODEL, then <exe dir>/../models/, <exe dir>/models/
-// and the source tree's models/ (ha2g_default.safetensors). Error listing the places looked at.
-std::string default_model_path();
-
 }  // namespace ha2g

@@ -2,7 +2,7 @@
 #include "model/audio_encoder.h"
 
 #include "common/error.h"
-#include "model/chain.h"
+#include "model/layers.h"
 
 namespace ha2g {
 namespace nn = torch::nn;

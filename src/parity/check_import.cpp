@@ -8,7 +8,7 @@
 
 #include "common/error.h"
 #include "convert/import.h"
-#include "infer/model_file.h"
+#include "modelfile/model_file.h"
 #include "model/weights.h"
 #include "parity/checks.h"
 

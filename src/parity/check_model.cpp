@@ -7,6 +7,7 @@
 #include "model/audio_encoder.h"
 #include "model/config.h"
 #include "model/discriminator.h"
+#include "model/motion_ae.h"
 #include "model/generator.h"
 #include "model/ha2g_model.h"
 #include "model/text_encoder.h"

@@ -1,3 +1,3 @@
-# Training: losses, one training iteration, resumable training state and the trainer loops.
+# Training: losses, one training iteration, resumable training state and the trainer loops (no rendering).
 ha2g_add_lib(ha2g_train SOURCES losses.cpp train_step.cpp checkpoint.cpp trainer.cpp
-  DEPS ha2g_infer ha2g_eval ha2g_data ha2g_text ha2g_model ha2g_io ha2g_skeleton ha2g_common)
+  DEPS ha2g_eval ha2g_data ha2g_modelfile ha2g_text ha2g_model ha2g_io ha2g_skeleton ha2g_common)

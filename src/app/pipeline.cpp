@@ -1,5 +1,5 @@
 // The generate/say pipeline (see pipeline.h).
-#include "infer/pipeline.h"
+#include "app/pipeline.h"
 
 #include <algorithm>
 #include <chrono>

@@ -1,10 +1,17 @@
 // Model files: HA2GModel / MotionAE ⇄ safetensors with JSON metadata (strict, atomic).
-#include "infer/model_file.h"
+#include "modelfile/model_file.h"
+
+#include <cstdlib>
+#include <filesystem>
 
 #include "common/error.h"
 #include "io/safetensors.h"
 #include "model/weights.h"
 #include "skeleton/skeleton.h"
+
+#ifndef HA2G_SOURCE_MODELS_DIR
+#define HA2G_SOURCE_MODELS_DIR ""
+#endif
 
 namespace ha2g {
 namespace {
@@ -184,6 +191,34 @@ MotionAE load_fgd_net_file(const std::string& path, torch::Device device, nlohma
   net->eval();
   net->to(device);
   return net;
+}
+
+std::string default_model_path() {
+  namespace fs = std::filesystem;
+  const char* kName = "ha2g_default.safetensors";
+  std::vector<std::string> tried;
+  if (const char* env = std::getenv("HA2G_MODEL"); env && *env) {
+    if (fs::exists(env)) return env;
+    tried.push_back(std::string("$HA2G_MODEL=") + env);
+  }
+  std::vector<fs::path> dirs;
+  std::error_code ec;
+  fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    dirs.push_back(exe.parent_path() / ".." / "models");
+    dirs.push_back(exe.parent_path() / "models");
+    dirs.push_back(exe.parent_path() / ".." / "share" / "ha2g" / "models");
+  }
+  if (std::string(HA2G_SOURCE_MODELS_DIR).size()) dirs.push_back(HA2G_SOURCE_MODELS_DIR);
+  for (const auto& d : dirs) {
+    fs::path p = (d / kName).lexically_normal();
+    if (fs::exists(p, ec)) return p.string();
+    tried.push_back(p.string());
+  }
+  std::string list;
+  for (const auto& t : tried) list += (list.empty() ? "" : ", ") + t;
+  fail("--model", std::string("no model given and no default model found (looked at ") + list +
+                      "); pass --model FILE or set HA2G_MODEL");
 }
 
 }  // namespace ha2g

@@ -10,6 +10,7 @@
 
 #include "model/config.h"
 #include "model/discriminator.h"
+#include "model/motion_ae.h"
 #include "model/ha2g_model.h"
 
 namespace ha2g {
@@ -52,5 +53,9 @@ ModelFileInfo read_model_file_info(const std::string& path, ModelConfig* config 
 // FGD feature network (TED-Expressive MotionAE).
 void save_fgd_net_file(const std::string& path, MotionAE& net, const nlohmann::json& info = nlohmann::json::object());
 MotionAE load_fgd_net_file(const std::string& path, torch::Device device = torch::kCPU, nlohmann::json* info = nullptr);
+
+// Default model location when --model is omitted: $HA2G_MODEL, then <exe dir>/../models/, <exe dir>/models/
+// and the source tree's models/ (ha2g_default.safetensors). Error listing the places looked at.
+std::string default_model_path();
 
 }  // namespace ha2g

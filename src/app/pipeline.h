@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "infer/generate.h"
-#include "infer/model_file.h"
+#include "modelfile/model_file.h"
 #include "render/motion.h"
 
 namespace ha2g {
