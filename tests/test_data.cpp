@@ -199,8 +199,11 @@ TEST(Store, WordSlotsRules) {
   Vocab v;
   v.add("a");
   v.add("b");
-  std::vector<WindowRecord::Word> w{{"a", -0.5, 0.2}, {"b", 0.05, 0.1}, {"zz", 0.2, 0.3}, {"a", 5.0, 5.1}};
-  auto s = word_slots(w, 0.0, 1.0 / 15, 34, v);
+  WindowRecord r;
+  r.start_time = 0.0;
+  r.end_time = 42.0 / 15.0;  // the 42-frame window; the slots cover its 34-frame crop
+  r.words = {{"a", -0.5, 0.2}, {"b", 0.05, 0.1}, {"zz", 0.2, 0.3}, {"a", 5.0, 5.1}};
+  auto s = window_word_slots(r, WindowGeometry{}, v);
   // "a" began before t0 → slot 0; "b" also lands in slot 0 and overwrites it; "zz" is UNK in slot 3.
   EXPECT_EQ(s[0].item<int64_t>(), 5);
   EXPECT_EQ(s[3].item<int64_t>(), Vocab::kUnk);

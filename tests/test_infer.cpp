@@ -67,19 +67,36 @@ TEST(InferMel, BlockwiseEqualsWholeInput) {
 }
 
 TEST(InferPlan, PublishedChunkLayoutAndSliceStarts) {
+  const ChunkGeometry g = chunk_geometry(ModelConfig{}, MelOptions{});
+  EXPECT_EQ(g.n_poses, 34);
+  EXPECT_EQ(g.hop, 512);
   // 10 s: 5 chunks, 154 frames; the published starts use the 128 mel bins.
-  ChunkPlan q = plan_chunks(160000, 16000, 313, 128, true);
+  ChunkPlan q = plan_chunks(160000, g, true);
   EXPECT_EQ(q.n_chunks, 5);
   EXPECT_EQ(q.total_frames, 154);
   EXPECT_EQ(q.audio_frames, 150);
   EXPECT_EQ(q.spec_start, (std::vector<int64_t>{0, 25, 51, 76, 102}));
-  ChunkPlan f = plan_chunks(160000, 16000, 313, 128, false);
+  ChunkPlan f = plan_chunks(160000, g, false);
   EXPECT_EQ(f.spec_start, (std::vector<int64_t>{0, 62, 125, 187, 250}));
   // Shorter than one window: one chunk; 36266 samples (< 34/15 s) one chunk, 36267 (> 34/15 s) two.
-  EXPECT_EQ(plan_chunks(8000, 16000, 16, 128, false).n_chunks, 1);
-  EXPECT_EQ(plan_chunks(8000, 16000, 16, 128, false).audio_frames, 8);
-  EXPECT_EQ(plan_chunks(36266, 16000, 71, 128, false).n_chunks, 1);
-  EXPECT_EQ(plan_chunks(36267, 16000, 71, 128, false).n_chunks, 2);
+  EXPECT_EQ(plan_chunks(8000, g, false).n_chunks, 1);
+  EXPECT_EQ(plan_chunks(8000, g, false).audio_frames, 8);
+  EXPECT_EQ(plan_chunks(36266, g, false).n_chunks, 1);
+  EXPECT_EQ(plan_chunks(36267, g, false).n_chunks, 2);
+}
+
+TEST(InferPlan, WordSlotsFollowThePublishedFrameDuration) {
+  // Chunk 3 starts at 6.0 s; (6.0 + 34/15) − 6.0 rounds below 34/15, so the published frame duration is a
+  // hair under 1/15 and a word at 8.2 s lands in slot 33 — with 1/15 it would be slot 32.
+  const ChunkGeometry g = chunk_geometry(ModelConfig{}, MelOptions{});
+  std::vector<Word> words = {{"late", 8.2, 8.25}};
+  auto slots = chunk_word_slots(words, [](const std::string&) { return int64_t(7); }, 3, g);
+  ASSERT_EQ(slots.size(), 34u);
+  EXPECT_EQ(slots[33], 7);
+  EXPECT_EQ(slots[32], 0);
+  const double t0 = 6.0, t_end = t0 + 34.0 / 15.0;
+  EXPECT_LT(t_end - t0, 34.0 / 15.0);
+  EXPECT_EQ(frame_word_slots(words, [](const std::string&) { return int64_t(7); }, t0, t_end, 34, 1.0 / 15.0)[32], 7);
 }
 
 TEST(InferParity, LongAudioMatchesPublishedGenerator) {

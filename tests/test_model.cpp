@@ -9,6 +9,7 @@
 #include "io/safetensors.h"
 #include "model/config.h"
 #include "model/discriminator.h"
+#include "model/forward.h"
 #include "model/motion_ae.h"
 #include "model/gru.h"
 #include "model/ha2g_model.h"
@@ -77,7 +78,13 @@ TEST(ModelConfig, UnknownKeyNamesKeyAndFile) {
 TEST(ModelConfig, WrongTypesAndValuesAreErrors) {
   EXPECT_NE(error_of([] { parse_model_config("hidden_size: abc\n", "t.yml"); }).find("hidden_size"), std::string::npos);
   EXPECT_NE(error_of([] { parse_model_config("z_type: gaussian\n", "t.yml"); }).find("z_type"), std::string::npos);
-  EXPECT_NE(error_of([] { parse_model_config("dataset: ted_gesture\n", "t.yml"); }).find("pose_dim"), std::string::npos);
+  // pose_dim follows the dataset unless given; a given one must match it.
+  EXPECT_EQ(config_pose_dim(parse_model_config("dataset: ted_gesture\n", "t.yml")), 27);
+  EXPECT_NE(error_of([] {
+              ModelConfig c = parse_model_config("dataset: ted_gesture\npose_dim: 126\n", "t.yml");
+              resolve_config(c);
+            }).find("pose_dim"),
+            std::string::npos);
   EXPECT_NE(error_of([] { parse_model_config("n_levels: 4\n", "t.yml"); }).find("n_levels"), std::string::npos);
   EXPECT_NE(error_of([] { parse_model_config("- a\n- b\n", "t.yml"); }).find("map"), std::string::npos);
   EXPECT_NE(error_of([] { parse_model_config("a: [1,\n", "t.yml"); }).find("t.yml"), std::string::npos);
@@ -263,22 +270,39 @@ TEST(Model, EpsInEvalQuirkBothWays) {
   HA2GModel m(small_config());
   m->eval();
   torch::NoGradGuard ng;
-  auto in = random_input(m, 2);
+  WindowInputs in;
+  in.spec = torch::rand({2, 128, 70}) * -80;
+  in.vid = torch::randint(1, m->config().n_speakers, {2}, torch::kInt64);
+  in.text = torch::randint(0, m->config().n_words, {2, 34}, torch::kInt64);
+  in.seed = torch::randn({2, 34, m->config().pose_dim}) * 0.1;
   ModelQuirks pub, fixed;
   fixed.eps_in_eval = false;
-  auto a = run_cascade(m, in, pub), b = run_cascade(m, in, pub);
+  WindowPolicy p_pub, p_fixed;
+  p_pub.quirks = &pub;
+  p_fixed.quirks = &fixed;
+  auto a = forward_window(m, in, p_pub), b = forward_window(m, in, p_pub);
   EXPECT_FALSE(torch::equal(a.final_out(), b.final_out()));  // published: eps sampled in eval
-  auto c = run_cascade(m, in, fixed), d = run_cascade(m, in, fixed);
+  auto c = forward_window(m, in, p_fixed), d = forward_window(m, in, p_fixed);
   EXPECT_TRUE(torch::equal(c.final_out(), d.final_out()));
-  EXPECT_TRUE(torch::allclose(c.z.back(), c.mu.back()));
+  EXPECT_TRUE(torch::allclose(c.cascade.z.back(), c.cascade.mu.back()));
+  // Explicit zeros under the published policy are the fixed policy's result; Zero forces it too.
   for (int k = 0; k < 6; ++k) in.eps.push_back(torch::zeros({2, 16}));
-  auto e = run_cascade(m, in, pub);
+  auto e = forward_window(m, in, p_pub);
   EXPECT_TRUE(torch::allclose(e.final_out(), c.final_out()));
+  in.eps.clear();
+  WindowPolicy p_zero = p_pub;
+  p_zero.eps = EpsPolicy::Zero;
+  EXPECT_TRUE(torch::allclose(forward_window(m, in, p_zero).final_out(), c.final_out()));
+  // Training always draws under Auto, whatever the quirk says.
+  m->train();
+  auto t1 = forward_window(m, in, p_fixed), t2 = forward_window(m, in, p_fixed);
+  EXPECT_FALSE(torch::allclose(t1.cascade.z.back(), t1.cascade.mu.back()));
+  m->eval();
 }
 
 TEST(Model, AudioLevelsAblationAndHolistic) {
   ModelConfig cfg = small_config();
-  cfg.audio_levels = "high";
+  cfg.audio_levels = AudioLevels::kHigh;
   cfg.holistic = true;
   HA2GModel m(cfg);
   m->eval();
@@ -294,7 +318,7 @@ TEST(Model, AudioLevelsAblationAndHolistic) {
 
 TEST(Model, IdentityFramesVariant) {
   ModelConfig cfg = small_config();
-  cfg.identity = "frames";
+  cfg.identity = IdentityInput::kFrames;
   cfg.id_image_size = 32;
   cfg.n_ref_frames = 2;
   HA2GModel m(cfg);
@@ -409,7 +433,9 @@ TEST(ModelFile, RoundTripF32AndF16) {
   auto dir = test::temp_dir("model_file");
   save_model_file(dir + "/m.ha2g", m, info);
   auto l = load_model_file(dir + "/m.ha2g");
-  EXPECT_EQ(config_to_json(l.config), config_to_json(cfg));
+  ModelConfig resolved = cfg;  // the file holds the config the model resolved
+  resolve_config(resolved);
+  EXPECT_EQ(config_to_json(l.config), config_to_json(resolved));
   EXPECT_EQ(l.info.words, info.words);
   EXPECT_EQ(l.info.speakers, info.speakers);
   EXPECT_EQ(l.info.hint, "unit test");

@@ -1,6 +1,7 @@
 // Unit tests of skeleton/: tables, conversions both ways, levels, angles, resampling, rounding.
 #include <torch/torch.h>
 
+#include "audio/features.h"
 #include "common/error.h"
 #include "io/safetensors.h"
 #include "parity/parity.h"

@@ -399,8 +399,10 @@ TEST_F(TrainEndToEnd, MotionAutoencoderLearns) {
   train::AeTrainOptions o;
   o.data_dir = dataset;
   o.out_dir = root + "/ae";
-  o.epochs = 6;
-  o.batch_size = 16;
+  o.config = load_config_yaml<AeConfig>(test::source_dir() + "/configs/fgd_ae_ted_expressive.yml");
+  o.config_source = "configs/fgd_ae_ted_expressive.yml";
+  o.config.epochs = 6;
+  o.config.batch_size = 16;
   o.limit_train = 96;
   o.limit_val = 32;
   o.progress = false;

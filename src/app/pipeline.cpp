@@ -94,7 +94,8 @@ PipelineReport run_pipeline(const std::vector<float>& samples_16k, const std::ve
   g.trim_to_audio = opt.trim_to_audio;
   g.progress = opt.progress;
   if (!opt.seed_poses_path.empty()) g.seed_poses = load_seed_poses(opt.seed_poses_path, sk, cfg.n_pre_poses);
-  const double duration = double(samples_16k.size()) / 16000.0;
+  const int sample_rate = model_mel_options(cfg).sample_rate;  // the model's audio front-end rate
+  const double duration = double(samples_16k.size()) / sample_rate;
   for (const auto& w : words) {
     if (w.start >= duration) {
       // Words past the end of the audio cannot land in any window; say so once and carry on.
@@ -155,7 +156,7 @@ PipelineReport run_pipeline(const std::vector<float>& samples_16k, const std::ve
     d.height = opt.height;
     VideoOptions v;
     v.codec = opt.codec;
-    render_video(base + ".mp4", {&m}, {"HA2G"}, 16000,
+    render_video(base + ".mp4", {&m}, {"HA2G"}, sample_rate,
                  audio_from_buffer(samples_16k.data(), int64_t(samples_16k.size())), d, v, opt.progress);
     rep.written.push_back(base + ".mp4");
   }

@@ -358,4 +358,42 @@ std::vector<double> onset_times(const float* x, int64_t n, const OnsetOptions& o
   return frames_to_time(onset_frames(x, n, o), o.sample_rate, o.hop_length);
 }
 
+torch::Tensor log_mel_db_blockwise(const float* x, int64_t n, const MelOptions& o, int64_t block_frames) {
+  require(x != nullptr && n > 0, "audio", "no samples");
+  require(block_frames >= 1, "log_mel_db_blockwise", "block_frames must be ≥ 1");
+  const int64_t hop = o.hop_length;
+  const int64_t T = 1 + n / hop;
+  // Short input: one call (identical by construction).
+  if (T <= block_frames + 2 || o.n_fft != 2 * hop) {
+    MelOptions m = o;
+    torch::Tensor S = mel_power(x, n, m);
+    torch::Tensor db = power_to_db(S, -1.0, o.amin, o.top_db);
+    return o.float16_output ? db.to(torch::kHalf).to(torch::kFloat32) : db;
+  }
+  // Frame f is centred at f·hop with a window of n_fft = 2·hop samples, so frames [f0, f1) need samples
+  // [(f0 − 1)·hop, f1·hop): a segment with that extent, centred with padding as usual, reproduces them
+  // as its local frames 1..(f1 − f0). At the ends of the input the segment's own padding IS the global
+  // padding, so the first block starts at sample 0 (local frame k = global k) and the last one ends at n.
+  torch::Tensor S = torch::empty({o.n_mels, T}, torch::kFloat32);
+  for (int64_t f0 = 0; f0 < T; f0 += block_frames) {
+    // A tiny last block would make a segment too short for reflect padding: fold it into this one.
+    const int64_t f1 = T - (f0 + block_frames) < 4 ? T : f0 + block_frames;
+    const int64_t s0 = f0 == 0 ? 0 : (f0 - 1) * hop;
+    const int64_t s1 = f1 == T ? n : f1 * hop;
+    torch::Tensor part = mel_power(x + s0, s1 - s0, o);
+    const int64_t first = f0 == 0 ? 0 : 1;
+    S.narrow(1, f0, f1 - f0).copy_(part.narrow(1, first, f1 - f0));
+    if (f1 == T) break;
+  }
+  torch::Tensor db = power_to_db(S, -1.0, o.amin, o.top_db);
+  return o.float16_output ? db.to(torch::kHalf).to(torch::kFloat32) : db;
+}
+
+
+int64_t spectrogram_length_from_motion_length(int64_t n_frames, double fps, const MelOptions& o) {
+  const double t = double(n_frames) / fps;
+  // Python's round (half to even), as the published dataset code calls it.
+  return int64_t(std::nearbyint((t * o.sample_rate - o.n_fft) / o.hop_length + 1.0));
+}
+
 }  // namespace ha2g

@@ -64,6 +64,16 @@ inline torch::Tensor log_mel_db(const std::vector<float>& x, const MelOptions& o
   return log_mel_db(x.data(), int64_t(x.size()), o);
 }
 
+// librosa-compatible log-mel dB of the whole input, HA2G's input feature of a whole recording: (n_mels, 1 + n/hop) float32 with
+// ref = max over the whole input, floor max − top_db and (o.float16_output) float16 rounding. Identical to
+// log_mel_db() but computed `block_frames` frames at a time, so an hour of audio needs no STFT of the
+// whole signal in memory.
+torch::Tensor log_mel_db_blockwise(const float* x, int64_t n, const MelOptions& o, int64_t block_frames = 2048);
+
+// Spectrogram frames the published code expects for n motion frames at `fps`:
+// round((n/fps·sample_rate − n_fft)/hop + 1) with Python's round half to even (34 → 70, 42 → 86).
+int64_t spectrogram_length_from_motion_length(int64_t n_frames, double fps = 15.0, const MelOptions& o = {});
+
 // --- onsets ---
 // librosa.onset.onset_strength(y, sr) (T,) float32.
 torch::Tensor onset_strength(const float* x, int64_t n, const OnsetOptions& o = {});

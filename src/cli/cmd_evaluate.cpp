@@ -134,24 +134,10 @@ int run_evaluate_motion(const MotionArgs& a) {
   require(m.skeleton != nullptr && m.n_frames() > 0, a.motion, "no frames");
   const Skeleton& sk = *m.skeleton;
   const double fps = (a.fps_opt && a.fps_opt->count() > 0) ? a.fps : m.fps;
-  require(fps > 0 && fps <= 1000, "--fps", "frame rate must be in (0, 1000]");
-  // BC's MAAC statistics are per 15-fps frame: other rates are resampled to 15 fps first.
-  torch::Tensor normalized;
-  int64_t frames15 = m.n_frames();
-  if (std::abs(fps - 15.0) < 1e-9 && m.normalized.defined()) {
-    normalized = m.normalized;
-  } else {
-    torch::Tensor unit;
-    if (std::abs(fps - 15.0) < 1e-9) {
-      unit = unit_directions(m);
-    } else {
-      require(m.n_frames() >= 2, a.motion, "need at least 2 frames to resample");
-      auto kp = resample_pose_seq(m.keypoints, double(m.n_frames()) / fps, 15.0);
-      unit = keypoints_to_dir_vec(kp, sk);
-    }
-    frames15 = unit.size(0);
-    normalized = normalize_dir_vec(unit.reshape({frames15, -1}).to(torch::kFloat32), sk);
-  }
+  // BC's statistics are per 15-fps frame: the model's own 15-fps vectors pass through unchanged.
+  const torch::Tensor normalized = std::abs(fps - 15.0) < 1e-9 && m.normalized.defined()
+                                       ? m.normalized
+                                       : eval::normalized_at_bc_rate(unit_directions(m), m.keypoints, fps, sk);
   std::vector<float> audio = load_audio_16k(a.audio, parse_resampler(a.resampler, "--resampler"));
   eval::MotionBCOptions o;
   o.threshold = a.threshold;

@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "cli/command.h"
+#include "common/error.h"
 #include "common/runtime.h"
 #include "model/config.h"
 #include "train/trainer.h"
@@ -66,33 +67,51 @@ Command train_cmd(
 Command train_ae_cmd(
     "train-ae",
     "Train the motion autoencoder used as the FGD feature network (DESIGN §6.6): L1 + frame-difference L1 +\n"
-    "0.001·Σ(1−cos), Adam (0.5, 0.999), step LR ×0.1 every 30 epochs. Writes <out>/fgd_net.safetensors (best\n"
-    "validation loss), <out>/fgd_net_last.safetensors and <out>/metrics_ae.jsonl.",
+    "cos_weight·Σ(1−cos), Adam, step LR. Settings: --config (configs/fgd_ae_ted_expressive.yml is the published\n"
+    "one; without it the same defaults, for the dataset's skeleton) and --set KEY=VALUE; `--config-help` lists\n"
+    "the keys. Writes <out>/fgd_net.safetensors (best validation loss), <out>/fgd_net_last.safetensors and\n"
+    "<out>/metrics_ae.jsonl.",
     [](CLI::App& app) {
       auto o = std::make_shared<train::AeTrainOptions>();
+      auto config = std::make_shared<std::string>();
+      auto sets = std::make_shared<std::vector<std::string>>();
+      auto epochs = std::make_shared<int64_t>(-1);
       auto fixed_slope = std::make_shared<bool>(false);
       auto threads = std::make_shared<int>(0);
       auto no_progress = std::make_shared<bool>(false);
-      app.add_option("--data", o->data_dir, "dataset folder")->required();
-      app.add_option("--out", o->out_dir, "output folder")->required();
+      auto config_help = std::make_shared<bool>(false);
+      app.add_option("--data", o->data_dir, "dataset folder");
+      app.add_option("--out", o->out_dir, "output folder");
+      app.add_option("--config", *config, "YAML settings (AeConfig keys; see --config-help)");
+      app.add_option("--set", *sets, "override one setting: KEY=VALUE (repeatable), e.g. --set batch_size=32");
+      app.add_option("--epochs", *epochs, "epochs (same as --set epochs=N)");
       app.add_option("--device", o->device, "cpu | cuda | cuda:N")->capture_default_str();
-      app.add_option("--epochs", o->epochs, "epochs")->capture_default_str();
-      app.add_option("--batch-size", o->batch_size, "batch size")->capture_default_str();
-      app.add_option("--lr", o->learning_rate, "initial learning rate")->capture_default_str();
-      app.add_option("--lr-step", o->lr_step_epochs, "epochs between learning-rate drops")->capture_default_str();
       app.add_option("--seed", o->seed, "random seed")->capture_default_str();
       app.add_option("--limit-train", o->limit_train, "use only the first N training windows");
       app.add_option("--limit-val", o->limit_val, "use only the first N validation windows");
       app.add_option("--workers", o->workers, "data loader threads")->capture_default_str();
       app.add_option("--threads", *threads, "CPU threads (0 = all cores)");
       app.add_flag("--fixed-leaky-slope", *fixed_slope,
-                   "LeakyReLU slope 0.2 after the Linear layers (default: the published 1.0, quirk fgd_leaky_slope1)");
+                   "same as --set linear_leaky_slope=0.2 (default: the published 1.0, quirk fgd_leaky_slope1)");
+      app.add_flag("--config-help", *config_help, "list the config keys with their defaults and exit");
       app.add_flag("--no-progress", *no_progress, "no progress bar");
       app.add_flag("-q,--quiet", o->quiet, "only the final summary line");
-      return [o, fixed_slope, threads, no_progress]() {
+      return [o, config, sets, epochs, fixed_slope, threads, no_progress, config_help]() {
+        if (*config_help) {
+          std::fputs(config_fields_help<AeConfig>().c_str(), stdout);
+          return 0;
+        }
+        require(!o->data_dir.empty(), "--data", "no dataset given");
+        require(!o->out_dir.empty(), "--out", "no output folder given");
         use_all_cores(*threads);
         train::AeTrainOptions opt = *o;
-        opt.linear_leaky_slope = *fixed_slope ? 0.2 : 1.0;
+        if (!config->empty()) {
+          opt.config = load_config_yaml<AeConfig>(*config);
+          opt.config_source = *config;
+        }
+        if (*fixed_slope) apply_config_override(opt.config, "linear_leaky_slope=0.2", "--fixed-leaky-slope");
+        if (*epochs >= 0) apply_config_override(opt.config, "epochs=" + std::to_string(*epochs), "--epochs");
+        for (const auto& kv : *sets) apply_config_override(opt.config, kv, "--set");
         opt.progress = !*no_progress && !opt.quiet;
         auto s = train::run_ae_training(opt);
         std::printf("%s\n", s.line().c_str());

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "audio/features.h"
 #include "audio/resample.h"
 #include "audio/wav.h"
 #include "common/atomic_file.h"
@@ -327,7 +328,7 @@ nlohmann::json build_dataset(const std::string& clips_dir, const std::string& ou
       const int64_t K = kp.size(0);
       const int64_t n_audio = int64_t(load_clip_audio((fs::path(clips_dir) / c.audio).string(), g.sample_rate,
                                                       resampler, false).size());
-      const int64_t spec_len = 1 + n_audio / 512;
+      const int64_t spec_len = 1 + n_audio / MelOptions{}.hop_length;
       const int64_t expected = spectrogram_length_from_motion_length(K, g.fps);
       if (std::abs(spec_len - expected) > opt.max_spec_mismatch) {
         count(report["rejected_clips"], "audio length mismatch");
@@ -415,9 +416,7 @@ nlohmann::json build_dataset(const std::string& clips_dir, const std::string& ou
           r.start_time = double(w.start) / g.fps;
           r.end_time = double(w.start + g.window_frames) / g.fps;
           r.words = w.words;
-          const double sample_end = r.start_time + (r.end_time - r.start_time) * double(g.n_poses) / double(g.window_frames);
-          r.word_slots = word_slots(r.words, r.start_time, (sample_end - r.start_time) / double(g.n_poses), g.n_poses,
-                                    meta.words);
+          r.word_slots = window_word_slots(r, g, meta.words);
           r.speaker = meta.speakers.index(c.speaker);
           writer.add(sp, r);
           prog.step();

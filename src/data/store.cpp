@@ -10,6 +10,7 @@
 
 #include "common/error.h"
 #include "io/safetensors.h"
+#include "text/words.h"
 
 namespace ha2g::data {
 namespace fs = std::filesystem;
@@ -260,17 +261,21 @@ DatasetMeta parse_meta(std::string_view bytes, const std::string& where) {
 
 // ---------------------------------------------------------------------------------------------- samples
 
-torch::Tensor word_slots(const std::vector<WindowRecord::Word>& words, double t0, double frame_duration,
-                         int64_t n_slots, const Vocab& vocab) {
-  auto out = torch::zeros({n_slots}, torch::kInt64);
-  auto* p = out.data_ptr<int64_t>();
-  for (const auto& w : words) {
-    // max(0, floor(...)) as the published extend_word_seq; later words overwrite earlier ones.
-    double q = std::floor((w.start - t0) / frame_duration);
-    int64_t idx = q <= 0 ? 0 : (q >= double(n_slots) ? n_slots : int64_t(q));
-    if (idx < n_slots) p[idx] = vocab.index(w.text);
-  }
-  return out;
+double window_crop_end(const WindowRecord& r, const WindowGeometry& g) {
+  // The published loader: the 34-frame crop of the 42-frame window ends at start + (end − start)·34/42.
+  return r.start_time + (r.end_time - r.start_time) * double(g.n_poses) / double(g.window_frames);
+}
+
+torch::Tensor window_word_slots(const WindowRecord& r, const WindowGeometry& g, const Vocab& vocab) {
+  // Frame duration = the crop's span / 34 (float64, as written in the published code).
+  const double sample_end = window_crop_end(r, g);
+  std::vector<Word> words;
+  words.reserve(r.words.size());
+  for (const auto& w : r.words) words.push_back({w.text, w.start, w.end});
+  const auto slots = frame_word_slots(
+      words, [&](const std::string& w) { return vocab.index(w); }, r.start_time, sample_end, g.n_poses,
+      (sample_end - r.start_time) / double(g.n_poses));
+  return torch::tensor(slots, torch::kInt64);
 }
 
 Sample crop_record(const WindowRecord& r, const WindowGeometry& g, const Vocab* vocab) {
@@ -289,17 +294,15 @@ Sample crop_record(const WindowRecord& r, const WindowGeometry& g, const Vocab* 
     float* dst = s.audio.data_ptr<float>();
     for (int64_t i = 0; i < g.audio_samples; ++i) dst[i] = n == 0 ? 0.f : src[symmetric_index(i, n)];
   }
-  const double duration = r.end_time - r.start_time;
-  const double sample_end = r.start_time + duration * double(g.n_poses) / double(g.window_frames);
   if (vocab) {
-    s.words = word_slots(r.words, r.start_time, (sample_end - r.start_time) / double(g.n_poses), g.n_poses, *vocab);
+    s.words = window_word_slots(r, g, *vocab);
   } else {
     s.words = r.word_slots;
   }
   s.speaker = r.speaker;
   s.vid = r.vid;
   s.start_time = r.start_time;
-  s.end_time = sample_end;
+  s.end_time = window_crop_end(r, g);
   return s;
 }
 

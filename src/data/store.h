@@ -103,9 +103,11 @@ struct Sample {
 // Crops a record; when `vocab` is given the word slots are recomputed with it (e.g. a checkpoint's).
 Sample crop_record(const WindowRecord& r, const WindowGeometry& g, const Vocab* vocab = nullptr);
 
-// Word slots (DESIGN §5): 34 slots for the words `words` in [t0, t_end) with the given frame duration.
-torch::Tensor word_slots(const std::vector<WindowRecord::Word>& words, double t0, double frame_duration,
-                         int64_t n_slots, const Vocab& vocab);
+// The training word slots of a window (DESIGN §5): n_poses slots over the 34-frame crop of the 42-frame
+// window, indexed with `vocab` (the published extend_word_seq arithmetic).
+torch::Tensor window_word_slots(const WindowRecord& r, const WindowGeometry& g, const Vocab& vocab);
+// End time of a window's 34-frame crop: start + (end − start)·n_poses/window_frames.
+double window_crop_end(const WindowRecord& r, const WindowGeometry& g);
 
 // Read access to a built dataset. Thread-safe: get() may be called from several threads at once.
 class Dataset {

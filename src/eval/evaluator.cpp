@@ -10,6 +10,7 @@
 
 #include "common/error.h"
 #include "common/progress.h"
+#include "common/seeds.h"
 #include "data/loader.h"
 #include "data/store.h"
 #include "text/vocab.h"
@@ -146,6 +147,23 @@ void require_same_architecture(const ModelConfig& model_cfg, const ModelConfig& 
     require(a["n_ref_frames"] == b["n_ref_frames"], where, "n_ref_frames differs from the model's");
 }
 
+WindowOutput generate_eval_batch(HA2GModel& model, const data::Batch& b, torch::Generator& gen,
+                                 const ModelQuirks& quirks, int64_t speaker, torch::Device device) {
+  const ModelConfig& cfg = model->config();
+  const int64_t B = b.size();
+  WindowInputs in;
+  in.spec = b.mel.to(device);
+  in.text = b.words.to(device);
+  in.seed = b.poses.to(device);
+  in.vid = (speaker >= 0 ? torch::full({B}, speaker, torch::TensorOptions().dtype(torch::kInt64))
+                         : draw_eval_speakers(cfg, B, gen))
+               .to(device);
+  WindowPolicy policy;
+  policy.generator = &gen;
+  policy.quirks = &quirks;
+  return forward_window(model, in, policy);
+}
+
 EvalReport evaluate(HA2GModel& model, MotionAE& ae, std::shared_ptr<const data::Dataset> ds,
                     const std::vector<std::string>& model_words, const EvalOptions& opt) {
   const auto t_start = std::chrono::steady_clock::now();
@@ -201,8 +219,7 @@ EvalReport evaluate(HA2GModel& model, MotionAE& ae, std::shared_ptr<const data::
   model->eval();
   ae->eval();
   torch::NoGradGuard ng;
-  auto gen = at::make_generator<at::CPUGeneratorImpl>(opt.seed * 0x9E3779B97F4A7C15ULL + 0x5eedULL);
-  const auto i64 = torch::TensorOptions().dtype(torch::kInt64);
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(derive_seed(opt.seed, SeedStream::kEvaluation));
 
   EvalReport rep;
   rep.split = opt.split;
@@ -223,24 +240,8 @@ EvalReport evaluate(HA2GModel& model, MotionAE& ae, std::shared_ptr<const data::
   while (auto b = loader.next()) {
     const int64_t B = b->size();
     auto target = b->poses.to(opt.device);
-    torch::Tensor vid;
-    if (opt.speaker >= 0) vid = torch::full({B}, opt.speaker, i64);
-    else if (cfg.n_speakers > 1) vid = torch::randint(1, cfg.n_speakers, {B}, gen, i64);
-    else vid = torch::zeros({B}, i64);
-    vid = vid.to(opt.device);
-    std::vector<torch::Tensor> eps;
-    for (int k = 0; k < model->n_levels(); ++k)
-      eps.push_back(opt.quirks.eps_in_eval ? torch::randn({B, cfg.z_size}, gen).to(opt.device)
-                                           : torch::zeros({B, cfg.z_size}).to(opt.device));
-    AudioFeatures af = model->encode_audio(b->mel.to(opt.device), vid);
-    CascadeInput ci;
-    ci.audio = model->level_audio(af);
-    ci.text = b->words.to(opt.device);
-    ci.vid = vid;
-    ci.seed = target;
-    ci.eps = eps;
-    CascadeOutput c = run_cascade(model, ci, opt.quirks);
-    const auto out = c.final_out();
+    const WindowOutput w = generate_eval_batch(model, *b, gen, opt.quirks, opt.speaker, opt.device);
+    const auto out = w.final_out();
     l1_sum += torch::l1_loss(out, target).item<double>() * double(B);
     real_f.push_back(ae->encode(target).to(torch::kCPU, torch::kFloat32));
     gen_f.push_back(ae->encode(out).to(torch::kCPU, torch::kFloat32));
@@ -304,6 +305,20 @@ nlohmann::json MotionBCReport::to_json() const {
   return j;
 }
 
+torch::Tensor normalized_at_bc_rate(const torch::Tensor& unit_dirs, const torch::Tensor& keypoints, double fps,
+                                    const Skeleton& sk) {
+  constexpr double kBcFps = 15.0;  // the rate the published angle statistics were computed at
+  require(fps > 0 && fps <= 1000, "--fps", "frame rate must be in (0, 1000]");
+  torch::Tensor unit = unit_dirs;
+  if (std::abs(fps - kBcFps) >= 1e-9) {
+    require(keypoints.defined() && keypoints.dim() == 3 && keypoints.size(0) >= 2, "motion",
+            "need at least 2 frames of keypoints to resample to 15 fps");
+    unit = keypoints_to_dir_vec(resample_pose_seq(keypoints, double(keypoints.size(0)) / fps, kBcFps), sk);
+  }
+  require(unit.defined() && unit.size(0) > 0, "motion", "no frames");
+  return normalize_dir_vec(unit.reshape({unit.size(0), -1}).to(torch::kFloat32), sk);
+}
+
 MotionBCReport motion_bc(const torch::Tensor& normalized, const Skeleton& sk, const std::vector<float>& audio16k,
                          const MotionBCOptions& opt) {
   require(normalized.defined() && normalized.dim() == 2 && normalized.size(1) == sk.pose_dim(), "motion",
@@ -314,7 +329,7 @@ MotionBCReport motion_bc(const torch::Tensor& normalized, const Skeleton& sk, co
   MotionBCReport r;
   r.frames = normalized.size(0);
   r.duration_s = double(r.frames) / 15.0;
-  r.audio_duration_s = double(audio16k.size()) / 16000.0;
+  r.audio_duration_s = double(audio16k.size()) / MelOptions{}.sample_rate;
   std::vector<double> onsets;
   for (double t : onset_times(audio16k.data(), int64_t(audio16k.size()), opt.onsets)) {
     if (t < r.duration_s) onsets.push_back(t);

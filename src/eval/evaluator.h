@@ -15,10 +15,12 @@
 #include "model/config.h"
 #include "model/discriminator.h"
 #include "model/motion_ae.h"
+#include "model/forward.h"
 #include "model/ha2g_model.h"
 
 namespace ha2g::data {
 class Dataset;
+struct Batch;
 }
 
 namespace ha2g::eval {
@@ -65,6 +67,13 @@ struct EvalReport {
   std::string table() const;  // terminal table
 };
 
+// The published evaluation protocol's generation of one batch of dataset windows (DESIGN §14): the
+// ground-truth seed poses, one speaker per window uniform over 1..n_spk−1 (or `speaker` when ≥ 0), ε by
+// quirks.eps_in_eval, all drawn from `gen` in that order. The caller puts the model in eval mode; used by
+// `ha2g evaluate` and by the trainer's validation alike.
+WindowOutput generate_eval_batch(HA2GModel& model, const data::Batch& batch, torch::Generator& gen,
+                                 const ModelQuirks& quirks, int64_t speaker = -1, torch::Device device = torch::kCPU);
+
 // Runs the protocol. The model and the autoencoder are put in eval mode. Error (never NaN) on: a split with
 // fewer than 2 usable windows, an autoencoder for another pose size, a dataset of another skeleton, a
 // speaker id out of range, a word vocabulary that does not fit the model.
@@ -93,6 +102,13 @@ struct MotionBCReport {
   nlohmann::json to_json() const;
 };
 // `normalized` (T, 3B) model-space vectors at 15 fps; `audio16k` mono 16 kHz samples.
+// BC's change-rate statistics are per 15-fps frame (DESIGN §9): the normalized direction vectors (T15, 3B)
+// of a motion given as unit bone directions (T, B, 3) and keypoints (T, J, 3) at `fps`. At 15 fps the
+// directions are used as they are; otherwise the keypoints are resampled to 15 fps with the published pose
+// resampler first. Error for fewer than 2 frames to resample or a rate outside (0, 1000].
+torch::Tensor normalized_at_bc_rate(const torch::Tensor& unit_dirs, const torch::Tensor& keypoints, double fps,
+                                    const Skeleton& sk);
+
 MotionBCReport motion_bc(const torch::Tensor& normalized, const Skeleton& sk, const std::vector<float>& audio16k,
                          const MotionBCOptions& opt);
 

@@ -11,61 +11,58 @@
 
 #include "common/error.h"
 #include "common/progress.h"
+#include "model/forward.h"
 #include "skeleton/skeleton.h"
+#include "text/vocab.h"
 
 namespace ha2g {
 
-torch::Tensor log_mel_db_blockwise(const float* x, int64_t n, const MelOptions& o, int64_t block_frames) {
-  require(x != nullptr && n > 0, "audio", "no samples");
-  require(block_frames >= 1, "log_mel_db_blockwise", "block_frames must be ≥ 1");
-  const int64_t hop = o.hop_length;
-  const int64_t T = 1 + n / hop;
-  // Short input: one call (identical by construction).
-  if (T <= block_frames + 2 || o.n_fft != 2 * hop) {
-    MelOptions m = o;
-    torch::Tensor S = mel_power(x, n, m);
-    torch::Tensor db = power_to_db(S, -1.0, o.amin, o.top_db);
-    return o.float16_output ? db.to(torch::kHalf).to(torch::kFloat32) : db;
-  }
-  // Frame f is centred at f·hop with a window of n_fft = 2·hop samples, so frames [f0, f1) need samples
-  // [(f0 − 1)·hop, f1·hop): a segment with that extent, centred with padding as usual, reproduces them
-  // as its local frames 1..(f1 − f0). At the ends of the input the segment's own padding IS the global
-  // padding, so the first block starts at sample 0 (local frame k = global k) and the last one ends at n.
-  torch::Tensor S = torch::empty({o.n_mels, T}, torch::kFloat32);
-  for (int64_t f0 = 0; f0 < T; f0 += block_frames) {
-    // A tiny last block would make a segment too short for reflect padding: fold it into this one.
-    const int64_t f1 = T - (f0 + block_frames) < 4 ? T : f0 + block_frames;
-    const int64_t s0 = f0 == 0 ? 0 : (f0 - 1) * hop;
-    const int64_t s1 = f1 == T ? n : f1 * hop;
-    torch::Tensor part = mel_power(x + s0, s1 - s0, o);
-    const int64_t first = f0 == 0 ? 0 : 1;
-    S.narrow(1, f0, f1 - f0).copy_(part.narrow(1, first, f1 - f0));
-    if (f1 == T) break;
-  }
-  torch::Tensor db = power_to_db(S, -1.0, o.amin, o.top_db);
-  return o.float16_output ? db.to(torch::kHalf).to(torch::kFloat32) : db;
+ChunkGeometry chunk_geometry(const ModelConfig& cfg, const MelOptions& mel) {
+  ChunkGeometry g;
+  g.n_poses = cfg.n_poses;
+  g.n_pre = cfg.n_pre_poses;
+  g.fps = double(cfg.motion_resampling_framerate);
+  g.sample_rate = mel.sample_rate;
+  g.hop = mel.hop_length;
+  g.n_mels = cfg.n_mels;
+  g.slice_frames = cfg.spec_frames;
+  return g;
 }
 
-ChunkPlan plan_chunks(int64_t n_samples, int sample_rate, int64_t spec_frames, int64_t n_mels, bool bins_quirk,
-                      int64_t n_poses, int64_t n_pre, double fps, int64_t slice_len, int hop) {
-  require(n_samples > 0 && sample_rate > 0, "audio", "no samples");
+MelOptions model_mel_options(const ModelConfig& cfg) {
+  MelOptions mo;
+  mo.n_mels = int(cfg.n_mels);
+  mo.float16_output = true;  // the dataset's float16 rounding (DESIGN §8)
+  return mo;
+}
+
+ChunkPlan plan_chunks(int64_t n_samples, const ChunkGeometry& g, bool bins_quirk) {
+  require(n_samples > 0 && g.sample_rate > 0, "audio", "no samples");
+  require(g.n_poses > g.n_pre && g.n_pre >= 0 && g.fps > 0 && g.hop > 0, "chunk geometry",
+          "needs n_poses > n_pre_poses >= 0, fps > 0 and hop > 0");
   ChunkPlan p;
   // The published arithmetic, in the same double operations.
-  const double clip_length = double(n_samples) / double(sample_rate);
-  const double unit_time = double(n_poses) / fps;
-  const double stride_time = double(n_poses - n_pre) / fps;
+  const double clip_length = double(n_samples) / double(g.sample_rate);
+  const double unit_time = g.unit_time(), stride_time = g.stride_time();
   p.n_chunks = clip_length < unit_time ? 1 : int64_t(std::ceil((clip_length - unit_time) / stride_time)) + 1;
-  p.total_frames = n_poses + (n_poses - n_pre) * (p.n_chunks - 1);
-  p.audio_frames = std::clamp<int64_t>(int64_t(std::ceil(clip_length * fps - 1e-9)), 1, p.total_frames);
+  p.total_frames = g.n_poses + (g.n_poses - g.n_pre) * (p.n_chunks - 1);
+  p.audio_frames = std::clamp<int64_t>(int64_t(std::ceil(clip_length * g.fps - 1e-9)), 1, p.total_frames);
   for (int64_t i = 0; i < p.n_chunks; ++i) {
     const double start_time = double(i) * stride_time;
-    int64_t s = bins_quirk ? int64_t(std::floor(start_time / clip_length * double(n_mels)))
-                           : int64_t(std::floor(start_time * sample_rate / hop));
+    int64_t s = bins_quirk ? int64_t(std::floor(start_time / clip_length * double(g.n_mels)))
+                           : int64_t(std::floor(start_time * g.sample_rate / g.hop));
     p.spec_start.push_back(std::max<int64_t>(0, s));
   }
-  (void)spec_frames;
-  (void)slice_len;
   return p;
+}
+
+std::vector<int64_t> chunk_word_slots(const std::vector<Word>& words,
+                                      const std::function<int64_t(const std::string&)>& index_of, int64_t chunk,
+                                      const ChunkGeometry& g) {
+  const double t0 = double(chunk) * g.stride_time();
+  const double t_end = t0 + g.unit_time();
+  // (t_end − t0) is not unit_time in floating point (6.0 + 34/15 − 6.0 < 34/15): the published division.
+  return frame_word_slots(words, index_of, t0, t_end, g.n_poses, (t_end - t0) / double(g.n_poses));
 }
 
 std::function<int64_t(const std::string&)> make_word_index(const std::vector<std::string>& words) {
@@ -74,7 +71,7 @@ std::function<int64_t(const std::string&)> make_word_index(const std::vector<std
   for (size_t i = 0; i < words.size(); ++i) map->emplace(words[i], int64_t(i));
   return [map](const std::string& w) -> int64_t {
     auto it = map->find(w);
-    return it == map->end() ? 3 : it->second;  // UNK
+    return it == map->end() ? Vocab::kUnk : it->second;
   };
 }
 
@@ -85,16 +82,16 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
   const ModelConfig& cfg = model->config();
   const int L = model->n_levels();
   const int64_t n_poses = cfg.n_poses, n_pre = cfg.n_pre_poses, P = cfg.pose_dim;
-  const double fps = double(cfg.motion_resampling_framerate);
   require(spec.defined() && spec.dim() == 2 && spec.size(0) == cfg.n_mels && spec.size(1) > 0, "spectrogram",
           "expected (" + std::to_string(cfg.n_mels) + ", T), got " +
               (spec.defined() ? shape_str(spec.sizes().vec()) : std::string("nothing")));
   require(!model->is_training(), "generate", "the model must be in eval mode");
   const torch::Device dev = model->parameters().empty() ? torch::Device(torch::kCPU) : model->parameters()[0].device();
 
+  ChunkGeometry geo = chunk_geometry(cfg, model_mel_options(cfg));
+  geo.sample_rate = sample_rate;
   GenerateResult res;
-  res.plan = plan_chunks(n_samples, sample_rate, spec.size(1), spec.size(0), opt.quirks.spec_slice_bins_quirk,
-                         n_poses, n_pre, fps, cfg.spec_frames);
+  res.plan = plan_chunks(n_samples, geo, opt.quirks.spec_slice_bins_quirk);
   res.audio_seconds = double(n_samples) / sample_rate;
   const ChunkPlan& plan = res.plan;
 
@@ -133,7 +130,9 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
     const int64_t T = spec_cpu.size(1), S = cfg.spec_frames;
     const float silence = spec_cpu.min().item<float>();
     torch::Tensor vid = torch::full({1}, speaker, torch::kInt64).to(dev);
-    const double unit_time = double(n_poses) / fps, stride_time = double(n_poses - n_pre) / fps;
+    WindowPolicy policy;
+    policy.generator = &gen;
+    policy.quirks = &opt.quirks;
     Progress bar("generate", plan.n_chunks, opt.progress);
 
     for (int64_t i = 0; i < plan.n_chunks; ++i) {
@@ -143,32 +142,20 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
       const int64_t avail = std::clamp<int64_t>(T - s0, 0, S);
       if (avail > 0) slice.narrow(1, 0, avail).copy_(spec_cpu.narrow(1, s0, avail));
 
-      const double t0 = double(i) * stride_time;
       std::vector<int64_t> slots(size_t(n_poses), 0);
-      if (!opt.words.empty() && opt.word_index)
-        slots = frame_word_slots(opt.words, opt.word_index, t0, t0 + unit_time, n_poses, 1.0 / fps);
+      if (!opt.words.empty() && opt.word_index) slots = chunk_word_slots(opt.words, opt.word_index, i, geo);
       torch::Tensor text = torch::tensor(slots, torch::kInt64).unsqueeze(0);
 
-      CascadeInput in;
-      AudioFeatures feats = model->encode_audio(slice.unsqueeze(0).to(dev), vid);
-      in.audio = model->level_audio(feats);
+      WindowInputs in;
+      in.spec = slice.unsqueeze(0).to(dev);
       in.text = text.to(dev);
       in.vid = vid;
       in.seed = seed.to(dev);
-      if (cfg.z_type != "none") {
-        for (int k = 0; k < L; ++k) {
-          torch::Tensor e;
-          if (opt.eps.defined())
-            e = opt.eps[i][k].reshape({1, cfg.z_size}).to(torch::kFloat32);
-          else if (opt.quirks.eps_in_eval)
-            e = torch::randn({1, cfg.z_size}, gen, torch::kFloat32);
-          else
-            e = torch::zeros({1, cfg.z_size});
-          in.eps.push_back(e.to(dev));
-        }
-      }
-      CascadeOutput out = run_cascade(model, in, opt.quirks);
-      torch::Tensor o = out.final_out()[0].to(torch::kCPU, torch::kFloat32);  // (34, P)
+      if (opt.eps.defined() && cfg.z_type != ZType::kNone)
+        for (int k = 0; k < L; ++k) in.eps.push_back(opt.eps[i][k].reshape({1, cfg.z_size}).to(dev, torch::kFloat32));
+      WindowOutput w = forward_window(model, in, policy);
+      const CascadeOutput& out = w.cascade;
+      torch::Tensor o = w.final_out()[0].to(torch::kCPU, torch::kFloat32);  // (n_poses, P)
 
       if (trace) {
         ChunkTrace ct;
@@ -207,16 +194,13 @@ GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& s
   const auto t_begin = std::chrono::steady_clock::now();
   require(!samples_16k.empty(), "audio", "no samples");
   const ModelConfig& cfg = model->config();
-  constexpr int kRate = 16000;
   // Shorter input is padded with silence to just under one chunk (34/15 s → 36266 samples: still one chunk
   // by the published count, and its spectrogram has the 70 frames of a slice).
-  const int64_t min_samples =
-      std::max<int64_t>(int64_t(std::floor(double(cfg.n_poses) / double(cfg.motion_resampling_framerate) * kRate)),
-                        (cfg.spec_frames - 1) * 512);
+  const MelOptions mo = model_mel_options(cfg);
+  const int kRate = mo.sample_rate;
+  const int64_t min_samples = std::max<int64_t>(int64_t(std::floor(chunk_geometry(cfg, mo).unit_time() * kRate)),
+                                                (cfg.spec_frames - 1) * mo.hop_length);
   const int64_t n_real = int64_t(samples_16k.size());
-  MelOptions mo;
-  mo.n_mels = int(cfg.n_mels);
-  mo.float16_output = true;  // the dataset's float16 rounding (DESIGN §8)
   torch::Tensor spec;
   int64_t n = n_real;
   if (n_real < min_samples) {

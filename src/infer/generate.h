@@ -17,23 +17,37 @@
 
 namespace ha2g {
 
-// librosa-compatible log-mel dB of the whole input, HA2G's feature: (n_mels, 1 + n/hop) float32 with
-// ref = max over the whole input, floor max − top_db and (o.float16_output) float16 rounding. Identical to
-// log_mel_db() but computed `block_frames` frames at a time, so an hour of audio needs no STFT of the
-// whole signal in memory.
-torch::Tensor log_mel_db_blockwise(const float* x, int64_t n, const MelOptions& o, int64_t block_frames = 2048);
+// The numbers of the chunk layout, from the model config and its audio front-end (never literals).
+struct ChunkGeometry {
+  int64_t n_poses = 0;         // frames per chunk (config n_poses)
+  int64_t n_pre = 0;           // seed frames, the overlap of consecutive chunks (config n_pre_poses)
+  double fps = 0;              // config motion_resampling_framerate
+  int sample_rate = 0;         // of the spectrogram's audio (MelOptions)
+  int hop = 0;                 // spectrogram hop (MelOptions)
+  int64_t n_mels = 0;          // the published slice-start quirk divides by this (config n_mels)
+  int64_t slice_frames = 0;    // spectrogram columns per chunk (config spec_frames)
+  double unit_time() const { return double(n_poses) / fps; }              // chunk length (s)
+  double stride_time() const { return double(n_poses - n_pre) / fps; }    // chunk stride (s)
+};
+ChunkGeometry chunk_geometry(const ModelConfig& cfg, const MelOptions& mel);
+// The model's audio front-end: MelOptions with the config's mel bands and the dataset's float16 rounding.
+MelOptions model_mel_options(const ModelConfig& cfg);
 
-// Chunk layout of DESIGN §8 for `n_samples` samples at `sample_rate`.
+// Chunk layout of DESIGN §8 for `n_samples` samples.
 struct ChunkPlan {
   int64_t n_chunks = 0;
-  int64_t total_frames = 0;    // 34 + 30·(n_chunks − 1): what the published code returns
+  int64_t total_frames = 0;    // n_poses + (n_poses − n_pre)·(n_chunks − 1): what the published code returns
   int64_t audio_frames = 0;    // ceil(duration · fps): frames that cover the audio (≥ 1)
-  std::vector<int64_t> spec_start;  // per chunk, first spectrogram column of its 70-frame slice
+  std::vector<int64_t> spec_start;  // per chunk, first spectrogram column of its slice
 };
-// `spec_frames` = columns of the whole spectrogram; `bins_quirk` = the published start arithmetic.
-ChunkPlan plan_chunks(int64_t n_samples, int sample_rate, int64_t spec_frames, int64_t n_mels, bool bins_quirk,
-                      int64_t n_poses = 34, int64_t n_pre = 4, double fps = 15.0, int64_t slice_len = 70,
-                      int hop = 512);
+// `bins_quirk` = the published start arithmetic (divides by the mel-bin count instead of the frame count).
+ChunkPlan plan_chunks(int64_t n_samples, const ChunkGeometry& g, bool bins_quirk);
+
+// The published inference word slots of chunk i (DESIGN §5): t0 = i·stride_time, t_end = t0 + unit_time,
+// frame duration (t_end − t0)/n_poses, each step in float64 exactly as written (not 1/fps).
+std::vector<int64_t> chunk_word_slots(const std::vector<Word>& words,
+                                      const std::function<int64_t(const std::string&)>& index_of, int64_t chunk,
+                                      const ChunkGeometry& g);
 
 struct GenerateOptions {
   // Speaker (style) id into the model's speaker vocabulary; < 0 = random. With quirks.speaker0_random

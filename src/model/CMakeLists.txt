@@ -8,5 +8,6 @@ ha2g_add_lib(ha2g_model SOURCES
   discriminator.cpp
   motion_ae.cpp
   ha2g_model.cpp
+  forward.cpp
   weights.cpp
   DEPS ha2g_skeleton ha2g_common yaml-cpp)

@@ -181,13 +181,12 @@ std::vector<torch::Tensor> blend_audio_features(const torch::Tensor& weight, con
   return out;
 }
 
-std::vector<torch::Tensor> select_audio_levels(const AudioFeatures& f, const std::string& audio_levels) {
-  if (audio_levels == "all") return f.blend;
+std::vector<torch::Tensor> select_audio_levels(const AudioFeatures& f, AudioLevels audio_levels) {
+  if (audio_levels == AudioLevels::kAll) return f.blend;
   const torch::Tensor* t = nullptr;
-  if (audio_levels == "high") t = &f.high;
-  else if (audio_levels == "mid") t = &f.mid;
-  else if (audio_levels == "low") t = &f.low;
-  else fail("audio_levels", "'" + audio_levels + "' is not one of all | high | mid | low");
+  if (audio_levels == AudioLevels::kHigh) t = &f.high;
+  else if (audio_levels == AudioLevels::kMid) t = &f.mid;
+  else t = &f.low;
   return std::vector<torch::Tensor>(f.blend.size(), *t);
 }
 

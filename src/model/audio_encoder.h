@@ -5,6 +5,8 @@
 #pragma once
 #include <torch/torch.h>
 
+#include "model/config.h"
+
 #include <string>
 #include <vector>
 
@@ -75,7 +77,7 @@ std::vector<torch::Tensor> blend_audio_features(const torch::Tensor& weight, con
                                                 const torch::Tensor& mid, const torch::Tensor& high);
 // Ablation selector (config audio_levels): "all" = the blends; "high" / "mid" / "low" = that feature for
 // every level. Error for another name.
-std::vector<torch::Tensor> select_audio_levels(const AudioFeatures& f, const std::string& audio_levels);
+std::vector<torch::Tensor> select_audio_levels(const AudioFeatures& f, AudioLevels audio_levels);
 
 // The paper's speaker identity encoder (seed §2): ResNet-18 backbone (no ImageNet weights, no GAP, no
 // classifier) over the first M reference RGB frames (B, M, 3, S, S) in [0,1]; its flattened map is

@@ -16,8 +16,9 @@ namespace ha2g {
 namespace {
 
 template <class T>
-const char* type_name() {
-  if constexpr (std::is_same_v<T, std::string>) return "string";
+std::string type_name() {
+  if constexpr (std::is_enum_v<T>) return enum_choices<T>();
+  else if constexpr (std::is_same_v<T, std::string>) return "string";
   else if constexpr (std::is_same_v<T, bool>) return "bool";
   else if constexpr (std::is_same_v<T, int64_t>) return "int";
   else if constexpr (std::is_same_v<T, double>) return "float";
@@ -56,6 +57,9 @@ void set_from_yaml(T& field, const YAML::Node& n, const std::string& key, const 
       };
       add(n);
       if (field.size() > 100000) bad("list too long");
+    } else if constexpr (std::is_enum_v<T>) {
+      if (!n.IsScalar()) bad("not a scalar");
+      if (!enum_from_name(n.as<std::string>(), field)) bad("'" + n.as<std::string>() + "' is not one of them");
     } else if constexpr (std::is_same_v<T, std::string>) {
       if (n.IsNull()) {
         field.clear();
@@ -103,6 +107,8 @@ void set_from_json(T& field, const nlohmann::json& j, const std::string& key, co
       if (!e.is_number()) bad("list element is not a number");
       field.push_back(e.get<double>());
     }
+  } else if constexpr (std::is_enum_v<T>) {
+    if (!j.is_string() || !enum_from_name(j.get<std::string>(), field)) bad("not one of them");
   } else if constexpr (std::is_same_v<T, std::string>) {
     if (!j.is_string()) bad("not a string");
     field = j.get<std::string>();
@@ -119,10 +125,10 @@ void set_from_json(T& field, const nlohmann::json& j, const std::string& key, co
 }
 
 // Calls f(field&) for the field named `key`; false when there is none.
-template <class F>
-bool with_field(ModelConfig& cfg, const std::string& key, F&& f) {
+template <class C, class F>
+bool with_field(C& cfg, const std::string& key, F&& f) {
   bool found = false;
-  visit_config_fields(cfg, [&](const char* name, auto& field, const char*) {
+  visit_fields(cfg, [&](const char* name, auto& field, const char*) {
     if (!found && key == name) {
       found = true;
       f(field);
@@ -131,13 +137,25 @@ bool with_field(ModelConfig& cfg, const std::string& key, F&& f) {
   return found;
 }
 
-void apply_yaml_map(ModelConfig& cfg, const YAML::Node& root, const std::string& source, const std::string& prefix) {
+// True when some field of C is named "<group>.<x>" (a nested map in YAML/JSON, e.g. quirks).
+template <class C>
+bool is_group(const std::string& group) {
+  C probe;
+  bool found = false;
+  visit_fields(probe, [&](const char* name, const auto&, const char*) {
+    found = found || std::string(name).rfind(group + ".", 0) == 0;
+  });
+  return found;
+}
+
+template <class C>
+void apply_yaml_map(C& cfg, const YAML::Node& root, const std::string& source, const std::string& prefix) {
   for (const auto& kv : root) {
     const std::string key = prefix + kv.first.as<std::string>();
-    if (prefix.empty() && key == "quirks") {
+    if (prefix.empty() && is_group<C>(key)) {
       if (kv.second.IsNull()) continue;
-      if (!kv.second.IsMap()) fail(source, "key 'quirks'" + yaml_mark(kv.second) + ": expected a map of switches");
-      apply_yaml_map(cfg, kv.second, source, "quirks.");
+      if (!kv.second.IsMap()) fail(source, "key '" + key + "'" + yaml_mark(kv.second) + ": expected a map of switches");
+      apply_yaml_map(cfg, kv.second, source, key + ".");
       continue;
     }
     bool ok = with_field(cfg, key, [&](auto& field) { set_from_yaml(field, kv.second, key, source); });
@@ -146,35 +164,42 @@ void apply_yaml_map(ModelConfig& cfg, const YAML::Node& root, const std::string&
 }
 
 template <class T>
+nlohmann::json json_value(const T& v) {
+  if constexpr (std::is_enum_v<T>) return enum_name(v);
+  else return nlohmann::json(v);
+}
+
+template <class T>
 std::string value_text(const T& v) {
-  return nlohmann::json(v).dump();
+  return json_value(v).dump();
 }
 
 }  // namespace
 
-ModelConfig parse_model_config(const std::string& yaml_text, const std::string& source) {
+template <class C>
+C parse_config_yaml(const std::string& yaml_text, const std::string& source) {
   YAML::Node root;
   try {
     root = YAML::Load(yaml_text);
   } catch (const YAML::Exception& e) {
     fail(source, std::string("YAML syntax error: ") + e.what());
   }
-  ModelConfig cfg;
-  if (root.IsNull()) {
-    validate_config(cfg, source);
-    return cfg;
+  C cfg;
+  if (!root.IsNull()) {
+    if (!root.IsMap()) fail(source, "a config file must be a YAML map of key: value");
+    apply_yaml_map(cfg, root, source, "");
   }
-  if (!root.IsMap()) fail(source, "a config file must be a YAML map of key: value");
-  apply_yaml_map(cfg, root, source, "");
   validate_config(cfg, source);
   return cfg;
 }
 
-ModelConfig load_model_config(const std::string& yaml_path) {
-  return parse_model_config(read_file(yaml_path, size_t(16) << 20), yaml_path);
+template <class C>
+C load_config_yaml(const std::string& yaml_path) {
+  return parse_config_yaml<C>(read_file(yaml_path, size_t(16) << 20), yaml_path);
 }
 
-void apply_config_override(ModelConfig& cfg, const std::string& key_eq_value, const std::string& source) {
+template <class C>
+void apply_config_override(C& cfg, const std::string& key_eq_value, const std::string& source) {
   auto eq = key_eq_value.find('=');
   if (eq == std::string::npos || eq == 0) fail(source, "expected key=value, got '" + key_eq_value + "'");
   std::string key = key_eq_value.substr(0, eq);
@@ -190,16 +215,18 @@ void apply_config_override(ModelConfig& cfg, const std::string& key_eq_value, co
   validate_config(cfg, source);
 }
 
-std::string config_to_yaml(const ModelConfig& cfg) {
+template <class C>
+std::string config_yaml(const C& cfg) {
   std::ostringstream os;
-  os << "# ha2g model config\n";
-  bool in_quirks = false;
-  visit_config_fields(cfg, [&](const char* name, const auto& field, const char* help) {
-    std::string n = name;
-    if (n.rfind("quirks.", 0) == 0) {
-      if (!in_quirks) os << "quirks:\n";
-      in_quirks = true;
-      os << "  " << n.substr(7) << ": " << value_text(field) << "  # " << help << "\n";
+  os << "# ha2g config\n";
+  std::string group;
+  visit_fields(cfg, [&](const char* name, const auto& field, const char* help) {
+    const std::string n = name;
+    const auto dot = n.find('.');
+    if (dot != std::string::npos) {
+      if (n.substr(0, dot) != group) os << n.substr(0, dot) << ":\n";
+      group = n.substr(0, dot);
+      os << "  " << n.substr(dot + 1) << ": " << value_text(field) << "  # " << help << "\n";
     } else {
       os << n << ": " << value_text(field) << "  # " << help << "\n";
     }
@@ -207,39 +234,39 @@ std::string config_to_yaml(const ModelConfig& cfg) {
   return os.str();
 }
 
-std::string config_help() {
+template <class C>
+std::string config_fields_help() {
   std::ostringstream os;
-  ModelConfig def;
-  os << "Config keys (YAML; unknown keys are errors; quirks.* go in a 'quirks:' map):\n";
-  visit_config_fields(def, [&](const char* name, const auto& field, const char* help) {
+  C def;
+  os << "Config keys (YAML; unknown keys are errors; dotted keys such as quirks.* go in a map of that name):\n";
+  visit_fields(def, [&](const char* name, const auto& field, const char* help) {
     using T = std::decay_t<decltype(field)>;
     os << "  " << name << " (" << type_name<T>() << ", default " << value_text(field) << "): " << help << "\n";
   });
   return os.str();
 }
 
-nlohmann::json config_to_json(const ModelConfig& cfg) {
+template <class C>
+nlohmann::json config_json(const C& cfg) {
   nlohmann::json j = nlohmann::json::object();
-  nlohmann::json q = nlohmann::json::object();
-  visit_config_fields(cfg, [&](const char* name, const auto& field, const char*) {
-    std::string n = name;
-    if (n.rfind("quirks.", 0) == 0)
-      q[n.substr(7)] = field;
-    else
-      j[n] = field;
+  visit_fields(cfg, [&](const char* name, const auto& field, const char*) {
+    const std::string n = name;
+    const auto dot = n.find('.');
+    if (dot != std::string::npos) j[n.substr(0, dot)][n.substr(dot + 1)] = json_value(field);
+    else j[n] = json_value(field);
   });
-  j["quirks"] = q;
   return j;
 }
 
-ModelConfig config_from_json(const nlohmann::json& j, const std::string& source) {
+template <class C>
+C config_from_json_as(const nlohmann::json& j, const std::string& source) {
   if (!j.is_object()) fail(source, "config JSON is not an object");
-  ModelConfig cfg;
+  C cfg;
   for (auto it = j.begin(); it != j.end(); ++it) {
-    if (it.key() == "quirks") {
-      if (!it.value().is_object()) fail(source, "config key 'quirks' is not an object");
+    if (is_group<C>(it.key())) {
+      if (!it.value().is_object()) fail(source, "config key '" + it.key() + "' is not an object");
       for (auto q = it.value().begin(); q != it.value().end(); ++q) {
-        std::string key = "quirks." + q.key();
+        std::string key = it.key() + "." + q.key();
         bool ok = with_field(cfg, key, [&](auto& field) { set_from_json(field, q.value(), key, source); });
         if (!ok) fail(source, "unknown config key '" + key + "'");
       }
@@ -251,6 +278,18 @@ ModelConfig config_from_json(const nlohmann::json& j, const std::string& source)
   validate_config(cfg, source);
   return cfg;
 }
+
+#define HA2G_INSTANTIATE_CONFIG(C)                                                              \
+  template C parse_config_yaml<C>(const std::string&, const std::string&);                      \
+  template C load_config_yaml<C>(const std::string&);                                           \
+  template void apply_config_override<C>(C&, const std::string&, const std::string&);           \
+  template std::string config_yaml<C>(const C&);                                                \
+  template std::string config_fields_help<C>();                                                 \
+  template nlohmann::json config_json<C>(const C&);                                             \
+  template C config_from_json_as<C>(const nlohmann::json&, const std::string&);
+HA2G_INSTANTIATE_CONFIG(ModelConfig)
+HA2G_INSTANTIATE_CONFIG(AeConfig)
+#undef HA2G_INSTANTIATE_CONFIG
 
 void validate_config(const ModelConfig& c, const std::string& source) {
   auto need = [&](bool ok, const std::string& key, const std::string& what) {
@@ -264,13 +303,9 @@ void validate_config(const ModelConfig& c, const std::string& source) {
     fail(source, "key '" + key + "': '" + v + "' is not one of " + list);
   };
   one_of(c.dataset, {"ted_expressive", "ted_gesture"}, "dataset");
-  one_of(c.z_type, {"speaker", "random", "none"}, "z_type");
-  one_of(c.input_context, {"both", "audio", "text", "none"}, "input_context");
-  one_of(c.audio_levels, {"all", "high", "mid", "low"}, "audio_levels");
-  one_of(c.identity, {"speaker", "frames"}, "identity");
   one_of(c.pose_representation, {"3d_vec"}, "pose_representation");
   const Skeleton& sk = skeleton_by_name(c.dataset);
-  need(c.pose_dim == sk.pose_dim(), "pose_dim",
+  need(c.pose_dim == 0 || c.pose_dim == sk.pose_dim(), "pose_dim",
        std::to_string(c.pose_dim) + " does not match dataset " + c.dataset + " (" + std::to_string(sk.pose_dim()) + ")");
   need(c.mean_dir_vec.empty() || int64_t(c.mean_dir_vec.size()) == sk.pose_dim(), "mean_dir_vec",
        "has " + std::to_string(c.mean_dir_vec.size()) + " values, expected " + std::to_string(sk.pose_dim()));
@@ -311,6 +346,9 @@ void validate_config(const ModelConfig& c, const std::string& source) {
   need(c.n_ref_frames >= 1 && c.n_ref_frames <= 64, "n_ref_frames", "must be in [1, 64]");
   need(c.id_image_size >= 32 && c.id_image_size <= 512, "id_image_size", "must be in [32, 512]");
   need(c.loss_warmup >= -1, "loss_warmup", "must be >= -1");
+  need(c.huber_beta > 0, "huber_beta", "must be > 0");
+  need(c.diversity_huber_beta > 0, "diversity_huber_beta", "must be > 0");
+  need(c.physical_clamp_eps >= 0 && c.physical_clamp_eps < 1, "physical_clamp_eps", "must be in [0, 1)");
 }
 
 const Skeleton& config_skeleton(const ModelConfig& cfg) { return skeleton_by_name(cfg.dataset); }
@@ -331,10 +369,51 @@ std::vector<int64_t> config_level_dims(const ModelConfig& cfg) {
 
 int64_t generator_input_size(const ModelConfig& cfg, int64_t level_dim) {
   int64_t n = level_dim + 1;
-  if (cfg.input_context == "both") n += 2 * cfg.feat_size;
-  else if (cfg.input_context == "audio" || cfg.input_context == "text") n += cfg.feat_size;
-  if (cfg.z_type != "none") n += cfg.z_size;
+  if (cfg.input_context == InputContext::kBoth) n += 2 * cfg.feat_size;
+  else if (cfg.input_context != InputContext::kNone) n += cfg.feat_size;
+  if (cfg.z_type != ZType::kNone) n += cfg.z_size;
   return n;
+}
+
+int64_t config_pose_dim(const ModelConfig& cfg) {
+  return cfg.pose_dim > 0 ? cfg.pose_dim : config_skeleton(cfg).pose_dim();
+}
+
+ContrastiveLogits config_contrastive_logits(const ModelConfig& cfg) {
+  if (cfg.contrastive_logits != ContrastiveLogits::kDataset) return cfg.contrastive_logits;
+  // The published TED Gesture training script clamps; the TED-Expressive one does not (DESIGN §14).
+  return config_skeleton(cfg).name == "ted_gesture" ? ContrastiveLogits::kInverseClamped : ContrastiveLogits::kInverse;
+}
+
+void resolve_config(ModelConfig& cfg) {
+  cfg.pose_dim = config_pose_dim(cfg);
+  cfg.contrastive_logits = config_contrastive_logits(cfg);
+}
+
+void validate_config(const AeConfig& c, const std::string& source) {
+  auto need = [&](bool ok, const std::string& key, const std::string& what) {
+    if (!ok) fail(source, "key '" + key + "': " + what);
+  };
+  need(c.dataset == "ted_expressive" || c.dataset == "ted_gesture", "dataset",
+       "'" + c.dataset + "' is not one of ted_expressive | ted_gesture");
+  const Skeleton& sk = skeleton_by_name(c.dataset);
+  need(c.pose_dim == 0 || c.pose_dim == sk.pose_dim(), "pose_dim",
+       std::to_string(c.pose_dim) + " does not match dataset " + c.dataset + " (" + std::to_string(sk.pose_dim()) + ")");
+  need(c.n_poses == 34, "n_poses", "only 34-frame windows are supported");
+  need(c.latent_dim >= 1 && c.latent_dim <= 4096, "latent_dim", "must be in [1, 4096]");
+  need(c.linear_leaky_slope >= 0 && c.linear_leaky_slope <= 1, "linear_leaky_slope", "must be in [0, 1]");
+  need(c.epochs >= 0, "epochs", "must be >= 0");
+  need(c.batch_size >= 1 && c.batch_size <= 1000000, "batch_size", "must be in [1, 1e6]");
+  need(c.learning_rate > 0, "learning_rate", "must be > 0");
+  need(c.adam_beta1 >= 0 && c.adam_beta1 < 1, "adam_beta1", "must be in [0, 1)");
+  need(c.adam_beta2 >= 0 && c.adam_beta2 < 1, "adam_beta2", "must be in [0, 1)");
+  need(c.lr_step_epochs >= 1, "lr_step_epochs", "must be >= 1");
+  need(c.lr_gamma > 0, "lr_gamma", "must be > 0");
+  need(c.cos_weight >= 0, "cos_weight", "must be >= 0");
+}
+
+void resolve_config(AeConfig& cfg) {
+  if (cfg.pose_dim == 0) cfg.pose_dim = skeleton_by_name(cfg.dataset).pose_dim();
 }
 
 }  // namespace ha2g

@@ -6,23 +6,19 @@
 namespace ha2g {
 
 PoseGeneratorImpl::PoseGeneratorImpl(const PoseGeneratorOptions& o) : options(o) {
-  const auto& ctx = o.input_context();
-  require(ctx == "both" || ctx == "audio" || ctx == "text" || ctx == "none", "generator",
-          "input_context must be both | audio | text | none, got '" + ctx + "'");
-  require(o.z_type() == "speaker" || o.z_type() == "random" || o.z_type() == "none", "generator",
-          "z_type must be speaker | random | none, got '" + o.z_type() + "'");
+  const auto ctx = o.input_context();
   in_size = o.pose_dim() + 1;
-  if (ctx == "both") in_size += 2 * o.feat_size();
-  else if (ctx != "none") in_size += o.feat_size();
+  if (ctx == InputContext::kBoth) in_size += 2 * o.feat_size();
+  else if (ctx != InputContext::kNone) in_size += o.feat_size();
   // Published: the text encoder exists whatever the context (and its output is ignored for 'audio').
   text_encoder = register_module(
       "text_encoder", TextEncoderTCN(TextEncoderTCNOptions(o.n_words(), o.hidden_size(), o.n_layers())
                                          .embed_size(o.word_embed_size())
                                          .dropout(o.dropout())
                                          .out_size(o.feat_size())));
-  if (o.z_type() != "none") {
+  if (o.z_type() != ZType::kNone) {
     in_size += o.z_size();
-    if (o.z_type() == "speaker") {
+    if (o.z_type() == ZType::kSpeaker) {
       require(o.n_speakers() >= 1, "generator", "n_speakers must be >= 1 for z_type speaker");
       speaker_embedding = register_module(
           "speaker_embedding", torch::nn::Sequential(torch::nn::Embedding(o.n_speakers(), o.speaker_embed_size()),
@@ -49,10 +45,10 @@ GeneratorOutput PoseGeneratorImpl::forward(const torch::Tensor& pre_seq, const t
           "expected (B, T, " + std::to_string(o.pose_dim() + 1) + "), got " +
               (pre_seq.defined() ? shape_str(pre_seq.sizes().vec()) : std::string("nothing")));
   const int64_t B = pre_seq.size(0), T = pre_seq.size(1);
-  const auto& ctx = o.input_context();
+  const auto ctx = o.input_context();
   GeneratorOutput r;
   std::vector<torch::Tensor> parts{pre_seq};
-  if (ctx == "both" || ctx == "audio") {
+  if (ctx == InputContext::kBoth || ctx == InputContext::kAudio) {
     require(audio.defined() && audio.dim() == 3 && audio.size(0) == B && audio.size(1) == T &&
                 audio.size(2) == o.feat_size(),
             "audio feature", "expected (" + std::to_string(B) + ", " + std::to_string(T) + ", " +
@@ -60,19 +56,19 @@ GeneratorOutput PoseGeneratorImpl::forward(const torch::Tensor& pre_seq, const t
                                  (audio.defined() ? shape_str(audio.sizes().vec()) : std::string("nothing")));
     parts.push_back(audio);
   }
-  if (ctx == "both" || ctx == "text") {
+  if (ctx == InputContext::kBoth || ctx == InputContext::kText) {
     require(text.defined() && text.dim() == 2 && text.size(0) == B && text.size(1) == T, "text",
             "expected (" + std::to_string(B) + ", " + std::to_string(T) + ") word indices, got " +
                 (text.defined() ? shape_str(text.sizes().vec()) : std::string("nothing")));
     r.text_feat = text_encoder(text);
     parts.push_back(r.text_feat);
   }
-  if (o.z_type() != "none") {
+  if (o.z_type() != ZType::kNone) {
     if (eps.defined())
       require(eps.dim() == 2 && eps.size(0) == B && eps.size(1) == o.z_size(), "eps",
               "expected (" + std::to_string(B) + ", " + std::to_string(o.z_size()) + "), got " +
                   shape_str(eps.sizes().vec()));
-    if (o.z_type() == "speaker") {
+    if (o.z_type() == ZType::kSpeaker) {
       require(vid.defined() && vid.dim() == 1 && vid.size(0) == B && vid.scalar_type() == torch::kInt64, "vid",
               "expected (" + std::to_string(B) + ",) int64 speaker ids");
       if (B > 0) {

@@ -5,6 +5,7 @@
 
 #include <string>
 
+#include "model/config.h"
 #include "model/gru.h"
 #include "model/text_encoder.h"
 
@@ -20,8 +21,8 @@ struct PoseGeneratorOptions {
   TORCH_ARG(int64_t, hidden_size) = 300;
   TORCH_ARG(int64_t, n_layers) = 4;    // GRU layers and TCN blocks
   TORCH_ARG(double, dropout) = 0.3;    // GRU between layers and TCN blocks
-  TORCH_ARG(std::string, input_context) = "both";  // both | audio | text | none
-  TORCH_ARG(std::string, z_type) = "speaker";      // speaker | random | none
+  TORCH_ARG(InputContext, input_context) = InputContext::kBoth;
+  TORCH_ARG(ZType, z_type) = ZType::kSpeaker;
   TORCH_ARG(int64_t, z_size) = 16;
   TORCH_ARG(int64_t, speaker_embed_size) = 16;
   TORCH_ARG(int64_t, feat_size) = 32;

@@ -7,10 +7,33 @@
 
 namespace ha2g {
 
-HA2GModelImpl::HA2GModelImpl(const ModelConfig& cfg) : cfg_(cfg) {
+PoseGeneratorOptions generator_options(const ModelConfig& cfg, int level) {
+  const auto dims = config_level_dims(cfg);
+  require(level >= 0 && level < int(dims.size()), "model config", "level index out of range");
+  return PoseGeneratorOptions(dims[size_t(level)], cfg.n_words, std::max<int64_t>(cfg.n_speakers, 1))
+      .word_embed_size(cfg.wordembed_dim)
+      .hidden_size(cfg.hidden_size)
+      .n_layers(cfg.n_layers)
+      .dropout(cfg.dropout_prob)
+      .input_context(cfg.input_context)
+      .z_type(cfg.z_type)
+      .z_size(cfg.z_size)
+      .speaker_embed_size(cfg.speaker_embed_size)
+      .feat_size(cfg.feat_size);
+}
+
+namespace {
+ModelConfig resolved(ModelConfig cfg) {
+  resolve_config(cfg);
+  return cfg;
+}
+}  // namespace
+
+HA2GModelImpl::HA2GModelImpl(const ModelConfig& config) : cfg_(resolved(config)) {
+  const ModelConfig& cfg = cfg_;
   validate_config(cfg, "model config");
   require(cfg.n_words >= 1, "model config", "n_words (word vocabulary size) must be set (> 0) to build a model");
-  const bool need_speakers = cfg.z_type == "speaker" || cfg.identity == "speaker";
+  const bool need_speakers = cfg.z_type == ZType::kSpeaker || cfg.identity == IdentityInput::kSpeaker;
   require(!need_speakers || cfg.n_speakers >= 1, "model config",
           "n_speakers (speaker vocabulary size) must be set (> 0) to build a model");
   const int L = num_levels(cfg);
@@ -19,27 +42,14 @@ HA2GModelImpl::HA2GModelImpl(const ModelConfig& cfg) : cfg_(cfg) {
                                                               .out_size(cfg.feat_size)
                                                               .n_mels(cfg.n_mels)
                                                               .speaker_embed_size(cfg.speaker_embed_size)
-                                                              .speaker_style(cfg.identity == "speaker")));
-  const auto dims = config_level_dims(cfg);
-  for (int k = 0; k < L; ++k) {
-    auto g = PoseGenerator(PoseGeneratorOptions(dims[size_t(k)], cfg.n_words, n_spk)
-                               .word_embed_size(cfg.wordembed_dim)
-                               .hidden_size(cfg.hidden_size)
-                               .n_layers(cfg.n_layers)
-                               .dropout(cfg.dropout_prob)
-                               .input_context(cfg.input_context)
-                               .z_type(cfg.z_type)
-                               .z_size(cfg.z_size)
-                               .speaker_embed_size(cfg.speaker_embed_size)
-                               .feat_size(cfg.feat_size));
-    generators.push_back(register_module("g" + std::to_string(k + 1), g));
-  }
+                                                              .speaker_style(cfg.identity == IdentityInput::kSpeaker)));
+  for (int k = 0; k < L; ++k) generators.push_back(register_module("g" + std::to_string(k + 1), PoseGenerator(generator_options(cfg, k))));
   text = register_module("text", TextEncoderTCN(TextEncoderTCNOptions(cfg.n_words, cfg.hidden_size, cfg.n_layers)
                                                     .embed_size(cfg.wordembed_dim)
                                                     .dropout(cfg.dropout_prob)
                                                     .out_size(cfg.feat_size)));
   dis = register_module("dis", Discriminator(DiscriminatorOptions(cfg.pose_dim).n_frames(cfg.n_poses)));
-  if (cfg.identity == "frames")
+  if (cfg.identity == IdentityInput::kFrames)
     identity = register_module("identity", IdentityEncoder(IdentityEncoderOptions(L)
                                                                .image_size(cfg.id_image_size)
                                                                .n_ref_frames(cfg.n_ref_frames)));
@@ -52,7 +62,7 @@ void HA2GModelImpl::set_gru_backend(GruBackend b) {
 
 AudioFeatures HA2GModelImpl::encode_audio(const torch::Tensor& spec, const torch::Tensor& vid,
                                           const torch::Tensor& ref_frames) {
-  if (cfg_.identity == "frames") {
+  if (cfg_.identity == IdentityInput::kFrames) {
     require(spec.defined() && spec.dim() == 3, "spectrogram", "expected (B, n_mels, 70)");
     return audio->forward_with_weight(spec, identity->forward(ref_frames, spec.size(0)));
   }
@@ -128,7 +138,7 @@ CascadeOutput run_cascade(HA2GModel& model, const CascadeInput& in, const ModelQ
   const ModelConfig& cfg = model->config();
   const int L = model->n_levels();
   const int64_t T = cfg.n_poses;
-  const bool uses_audio = cfg.input_context == "both" || cfg.input_context == "audio";
+  const bool uses_audio = cfg.input_context == InputContext::kBoth || cfg.input_context == InputContext::kAudio;
   if (uses_audio)
     require(int(in.audio.size()) == L, "audio features",
             "expected one feature tensor per level (" + std::to_string(L) + "), got " + std::to_string(in.audio.size()));
@@ -140,9 +150,7 @@ CascadeOutput run_cascade(HA2GModel& model, const CascadeInput& in, const ModelQ
   for (int k = 0; k < L; ++k) {
     auto& g = model->generator(k);
     auto pre = build_pre_seq(cfg, k, in.seed, prev, T, quirks);
-    torch::Tensor eps = in.eps.empty() ? torch::Tensor() : in.eps[size_t(k)];
-    if (!eps.defined() && cfg.z_type != "none" && !g->is_training() && !quirks.eps_in_eval)
-      eps = torch::zeros({pre.size(0), cfg.z_size}, pre.options());  // fixed behaviour: z = mu
+    const torch::Tensor eps = in.eps.empty() ? torch::Tensor() : in.eps[size_t(k)];
     auto o = g->forward(pre, in.text, uses_audio ? in.audio[size_t(k)] : torch::Tensor(), in.vid, eps);
     prev = o.out;
     r.pre_seq.push_back(pre);

@@ -16,8 +16,12 @@
 
 namespace ha2g {
 
+// Options of generator level `level` (0-based) under a config.
+PoseGeneratorOptions generator_options(const ModelConfig& cfg, int level);
+
 struct HA2GModelImpl : torch::nn::Module {
-  // Validates the config (n_words, n_speakers must be > 0). Published init.
+  // Validates the config (n_words, n_speakers must be > 0) and keeps it resolved (resolve_config:
+  // pose_dim and the contrastive mode filled in). Published init.
   explicit HA2GModelImpl(const ModelConfig& cfg);
   const ModelConfig& config() const { return cfg_; }
   int n_levels() const { return int(generators.size()); }
@@ -46,8 +50,8 @@ struct CascadeInput {
   torch::Tensor text;                // (B, T) int64 word slots (PAD 0)
   torch::Tensor vid;                 // (B,) int64 speaker ids
   torch::Tensor seed;                // (B, ≥ n_pre_poses, pose_dim) normalized dir vecs; first n_pre_poses frames used
-  // Per level (B, z_size) epsilon; missing / undefined entries: N(0, I) when training or
-  // quirks.eps_in_eval (published), zeros otherwise.
+  // Per level (B, z_size) epsilon; missing / undefined entries are drawn N(0, I) by the generator. The
+  // policy (ε under quirks.eps_in_eval, seeded draws) is forward_window's (model/forward.h).
   std::vector<torch::Tensor> eps;
 };
 
@@ -59,7 +63,7 @@ struct CascadeOutput {
 };
 
 // Runs the levels in order 1..L; quirks.face_column_shift applies to skeletons with face bones
-// (TED-Expressive). Shapes are checked (Error naming the input).
+// (TED-Expressive). Shapes are checked (Error naming the input). Callers go through forward_window.
 CascadeOutput run_cascade(HA2GModel& model, const CascadeInput& in);
 CascadeOutput run_cascade(HA2GModel& model, const CascadeInput& in, const ModelQuirks& quirks);
 

@@ -65,23 +65,23 @@ void check_mel_path(const Fixture& f, Report& r, const std::vector<float>& x, co
   o.pad = prefix == "alt_v092" ? PadMode::kZeros : PadMode::kReflect;
   o.float16_audio = prefix == "f16in";
   torch::Tensor P = mel_power(x.data(), int64_t(x.size()), o);
-  const torch::Tensor& expP = f.file.at(prefix + ".mel_power");
+  const torch::Tensor& expP = f.expected(prefix + ".mel_power");
   r.check_rel(prefix + ".mel_power", P, expP, 1e-5, 1e-6 * expP.max().item<double>());
   torch::Tensor db = power_to_db(P);
-  if (f.has(prefix + ".mel_db")) r.check(prefix + ".mel_db", db, f.file.at(prefix + ".mel_db"), 1e-4);
-  if (f.has(prefix + ".mel_db_f16")) check_f16(r, prefix + ".mel_db_f16", db, f.file.at(prefix + ".mel_db_f16"));
+  if (f.has(prefix + ".mel_db")) r.check(prefix + ".mel_db", db, f.expected(prefix + ".mel_db"), 1e-4);
+  if (f.has(prefix + ".mel_db_f16")) check_f16(r, prefix + ".mel_db_f16", db, f.expected(prefix + ".mel_db_f16"));
 }
 
 void check_onset_path(const Fixture& f, Report& r, const std::vector<float>& x, const std::string& prefix) {
   if (!f.has(prefix + ".onset_env")) return;
   OnsetOptions o = prefix == "alt_v092" ? OnsetOptions::librosa_0_9_2() : OnsetOptions();
   torch::Tensor env = onset_strength(x.data(), int64_t(x.size()), o);
-  r.check(prefix + ".onset_env", env, f.file.at(prefix + ".onset_env"), 1e-5);
+  r.check(prefix + ".onset_env", env, f.expected(prefix + ".onset_env"), 1e-5);
   std::vector<int64_t> frames = onset_frames_from_envelope(env, o);
-  if (f.has(prefix + ".onset_frames")) r.check(prefix + ".onset_frames", i64_tensor(frames), f.file.at(prefix + ".onset_frames"), 0);
+  if (f.has(prefix + ".onset_frames")) r.check(prefix + ".onset_frames", i64_tensor(frames), f.expected(prefix + ".onset_frames"), 0);
   if (f.has(prefix + ".onset_times"))
     r.check(prefix + ".onset_times", f64_tensor(frames_to_time(frames, o.sample_rate, o.hop_length)),
-            f.file.at(prefix + ".onset_times"), 1e-12);
+            f.expected(prefix + ".onset_times"), 1e-12);
 }
 
 }  // namespace
@@ -135,7 +135,7 @@ void check_librosa_audio(const Fixture& f, Report& r) {
 
 void check_librosa_filters(const Fixture& f, Report& r) {
   auto chk = [&](const std::string& key, const torch::Tensor& got, double tol) {
-    if (f.has(key)) r.check(key, got, f.file.at(key), tol);
+    if (f.has(key)) r.check(key, got, f.expected(key), tol);
   };
   chk("out.mel_basis", mel_basis(16000, 1024, 128), 1e-7);
   chk("ref64.mel_basis", mel_basis(16000, 1024, 128, 0.0, -1.0, true), 1e-12);

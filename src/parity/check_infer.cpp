@@ -12,14 +12,7 @@ namespace ha2g::parity {
 namespace {
 
 HA2GModel build_model(const Fixture& f, bool shared_embedding) {
-  ModelConfig cfg;
-  cfg.dataset = f.config.value("dataset", std::string("ted_expressive"));
-  cfg.hidden_size = f.config.value("hidden_size", int64_t(300));
-  cfg.n_layers = f.config.value("n_layers", int64_t(4));
-  cfg.n_words = f.config.value("n_words", int64_t(0));
-  cfg.n_speakers = f.config.value("n_speakers", int64_t(0));
-  cfg.spec_frames = f.config.value("spectrogram_window", int64_t(70));
-  HA2GModel model(cfg);
+  HA2GModel model(fixture_model_config(f));
   StateDict sd;
   for (const auto& [k, v] : f.weights)
     if (k.rfind("w.", 0) == 0) sd[k.substr(2)] = v;
@@ -60,7 +53,7 @@ void check_long_audio(const Fixture& f, Report& r) {
     std::vector<int64_t> starts;
     std::vector<torch::Tensor> texts;
     std::vector<std::vector<torch::Tensor>> pre(static_cast<size_t>(L)), outs(static_cast<size_t>(L));
-    GenerateResult res = generate_from_spectrogram(model, spec, n_samples, 16000, opt, [&](const ChunkTrace& t) {
+    GenerateResult res = generate_from_spectrogram(model, spec, n_samples, MelOptions{}.sample_rate, opt, [&](const ChunkTrace& t) {
       starts.push_back(t.spec_start);
       texts.push_back(t.text[0]);
       for (int k = 0; k < L; ++k) {

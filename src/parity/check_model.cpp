@@ -8,6 +8,7 @@
 #include "model/config.h"
 #include "model/discriminator.h"
 #include "model/motion_ae.h"
+#include "model/forward.h"
 #include "model/generator.h"
 #include "model/ha2g_model.h"
 #include "model/text_encoder.h"
@@ -42,26 +43,6 @@ void check_variant(const Fixture& f, Report& r, const Outputs& got, const std::s
 
 int64_t cfg_int(const nlohmann::json& c, const char* key, int64_t def) {
   return c.contains(key) && c[key].is_number_integer() ? c[key].get<int64_t>() : def;
-}
-
-// ModelConfig from a fixture's metadata "config" (keys of the published constructors).
-ModelConfig config_from_fixture(const Fixture& f) {
-  const auto& c = f.config;
-  ModelConfig cfg;
-  if (c.contains("dataset") && c["dataset"].is_string()) cfg.dataset = c["dataset"].get<std::string>();
-  cfg.pose_dim = cfg.dataset == "ted_gesture" ? 27 : 126;
-  cfg.hidden_size = cfg_int(c, "hidden_size", cfg.hidden_size);
-  cfg.n_layers = cfg_int(c, "n_layers", cfg.n_layers);
-  cfg.n_words = cfg_int(c, "n_words", cfg.n_words);
-  cfg.n_speakers = cfg_int(c, "n_speakers", cfg.n_speakers);
-  cfg.wordembed_dim = cfg_int(c, "word_embed_size", cfg.wordembed_dim);
-  cfg.z_size = cfg_int(c, "z_size", cfg.z_size);
-  if (c.contains("input_context") && c["input_context"].is_string()) cfg.input_context = c["input_context"].get<std::string>();
-  if (c.contains("z_type") && c["z_type"].is_string()) cfg.z_type = c["z_type"].get<std::string>();
-  if (c.contains("dropout_prob") && c["dropout_prob"].is_number()) cfg.dropout_prob = c["dropout_prob"].get<double>();
-  cfg.n_pre_poses = cfg_int(c, "n_pre_poses", cfg.n_pre_poses);
-  validate_config(cfg, f.path + " (config)");
-  return cfg;
 }
 
 }  // namespace
@@ -110,19 +91,12 @@ void check_text_encoder(const Fixture& f, Report& r) {
 }
 
 void check_generator_levels(const Fixture& f, Report& r) {
-  ModelConfig cfg = config_from_fixture(f);
+  ModelConfig cfg = fixture_model_config(f);
   const auto dims = config_level_dims(cfg);
   Outputs got, fast;
   for (size_t k = 0; k < dims.size(); ++k) {
     const std::string l = std::to_string(k + 1);
-    PoseGenerator g(PoseGeneratorOptions(dims[k], cfg.n_words, cfg.n_speakers)
-                        .word_embed_size(cfg.wordembed_dim)
-                        .hidden_size(cfg.hidden_size)
-                        .n_layers(cfg.n_layers)
-                        .dropout(cfg.dropout_prob)
-                        .input_context(cfg.input_context)
-                        .z_type(cfg.z_type)
-                        .z_size(cfg.z_size));
+    PoseGenerator g(generator_options(cfg, int(k)));
     load_state_dict(*g, f.module_weights("g" + l), f.path);
     g->eval();
     torch::NoGradGuard ng;
@@ -142,24 +116,27 @@ void check_generator_levels(const Fixture& f, Report& r) {
 }
 
 void check_cascade(const Fixture& f, Report& r) {
-  ModelConfig cfg = config_from_fixture(f);
+  ModelConfig cfg = fixture_model_config(f);
   HA2GModel model(cfg);
   for (int k = 0; k < model->n_levels(); ++k)
     load_state_dict(*model->generator(k), f.module_weights("g" + std::to_string(k + 1)), f.path);
   model->eval();
   const int L = model->n_levels();
-  CascadeInput in;
+  // The fixture gives each level's audio blend: the window's audio side is precomputed.
+  WindowAudio audio;
+  WindowInputs in;
   for (int k = 1; k <= L; ++k) {
-    in.audio.push_back(f.in("blend_l" + std::to_string(k)));
+    audio.levels.push_back(f.in("blend_l" + std::to_string(k)));
     in.eps.push_back(f.in("eps_l" + std::to_string(k)));
   }
+  in.audio = audio;
   in.text = f.in("text");
   in.vid = f.in("vid");
   in.seed = f.in("target");
   Outputs got, fast;
   torch::NoGradGuard ng;
   model->set_gru_backend(GruBackend::Stock);
-  auto c = run_cascade(model, in);
+  const CascadeOutput c = forward_window(model, in).cascade;
   for (int k = 0; k < L; ++k) {
     const std::string l = std::to_string(k + 1);
     got["target_l" + l] = level_target(cfg, k, f.in("target"));
@@ -168,7 +145,7 @@ void check_cascade(const Fixture& f, Report& r) {
   }
   got["loss_l1"] = torch::l1_loss(c.final_out(), f.in("target"));
   model->set_gru_backend(GruBackend::Fast);
-  auto cf = run_cascade(model, in);
+  const CascadeOutput cf = forward_window(model, in).cascade;
   for (int k = 0; k < L; ++k) fast["out_l" + std::to_string(k + 1)] = cf.out[size_t(k)];
   check_all(f, r, got);
   check_variant(f, r, fast, "fast GRU");

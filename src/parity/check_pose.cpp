@@ -1,5 +1,6 @@
 // Parity checkers for skeleton conversions (pose_convert) and the dataset window filters (motion_filter).
 #include "parity/checks.h"
+#include "audio/features.h"
 #include "data/filters.h"
 #include "skeleton/skeleton.h"
 

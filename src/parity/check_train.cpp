@@ -13,35 +13,6 @@
 namespace ha2g::parity {
 namespace {
 
-ModelConfig train_fixture_config(const Fixture& f) {
-  const auto& c = f.config;
-  ModelConfig cfg;
-  cfg.dataset = c.value("dataset", std::string("ted_expressive"));
-  cfg.pose_dim = cfg.dataset == "ted_gesture" ? 27 : 126;
-  cfg.hidden_size = c.value("hidden_size", int64_t(48));
-  cfg.n_layers = c.value("n_layers", int64_t(2));
-  cfg.n_words = c.value("n_words", int64_t(30));
-  cfg.n_speakers = c.value("n_speakers", int64_t(11));
-  cfg.dropout_prob = c.value("dropout_prob", 0.0);
-  cfg.learning_rate = c.value("learning_rate", 5e-4);
-  cfg.discriminator_lr_weight = c.value("discriminator_lr", 1e-4) / cfg.learning_rate;
-  if (c.contains("adam_betas")) {
-    cfg.adam_beta1 = c["adam_betas"][0].get<double>();
-    cfg.adam_beta2 = c["adam_betas"][1].get<double>();
-  }
-  cfg.z_type = c.value("z_type", std::string("speaker"));
-  cfg.n_pre_poses = c.value("n_pre_poses", int64_t(4));
-  cfg.loss_contrastive_neg_weight = c.value("loss_contrastive_neg_weight", 0.005);
-  cfg.loss_contrastive_pos_weight = c.value("loss_contrastive_pos_weight", 0.2);
-  cfg.loss_gan_weight = c.value("loss_gan_weight", 5.0);
-  cfg.loss_kld_weight = c.value("loss_kld_weight", 0.1);
-  cfg.loss_physical_weight = c.value("loss_physical_weight", 0.01);
-  cfg.loss_reg_weight = c.value("loss_reg_weight", 0.05);
-  cfg.loss_regression_weight = c.value("loss_regression_weight", 250.0);
-  cfg.loss_warmup = c.value("loss_warmup", int64_t(10));
-  return cfg;
-}
-
 std::vector<torch::Tensor> level_inputs(const Fixture& f, const std::string& stem, int n) {
   std::vector<torch::Tensor> v;
   for (int k = 1; k <= n; ++k) v.push_back(f.in(stem + std::to_string(k)));
@@ -65,7 +36,7 @@ void disable_dropout(HA2GModel& m) {
 // within 2·lr + tolerance.
 void check_adam(Report& r, const Fixture& f, const std::string& key, const torch::Tensor& got,
                 const torch::Tensor& grad_ref, double gate, double lr) {
-  const torch::Tensor& exp = f.file.at(key);
+  const torch::Tensor& exp = f.out(key.substr(4));
   double tol = f.tol(key, 2.5e-6);
   std::string name = key.substr(4);  // drop "out."
   if (got.sizes() != exp.sizes() || grad_ref.sizes() != exp.sizes()) {
@@ -82,8 +53,7 @@ void check_adam(Report& r, const Fixture& f, const std::string& key, const torch
 }  // namespace
 
 void check_train_step(const Fixture& f, Report& r) {
-  ModelConfig cfg = train_fixture_config(f);
-  validate_config(cfg, f.path);
+  const ModelConfig cfg = fixture_model_config(f);
   HA2GModel model(cfg);
   StateDict sd;
   for (const auto& [k, v] : f.weights) sd[k.substr(2)] = v;  // "w.audio.x" → "audio.x"

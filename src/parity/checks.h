@@ -1,8 +1,15 @@
 // Checker functions, one per fixture kind, grouped by the area of the system they exercise.
 #pragma once
+#include "model/config.h"
 #include "parity/parity.h"
 
 namespace ha2g::parity {
+// The ModelConfig of a fixture: every metadata "config" key that is one of ours (hidden_size, n_layers,
+// n_words, n_speakers, dataset, z_type, input_context, dropout_prob, losses, ...) plus the published
+// spellings (word_embed_size, spectrogram_window, discriminator_lr, adam_betas); everything else (batch,
+// module, function ...) is descriptive. pose_dim and the level count follow the dataset. Validated.
+ModelConfig fixture_model_config(const Fixture& f);
+
 // check_audio.cpp — audio front-end vs real librosa 0.8.1
 void check_librosa_audio(const Fixture&, Report&);
 void check_librosa_filters(const Fixture&, Report&);

@@ -1,6 +1,8 @@
 // Parity harness core: fixture loading (weights_from merge), comparisons and the report.
 #include "parity/parity.h"
 
+#include "parity/checks.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -95,6 +97,7 @@ void Report::check_rel(const std::string& output, const torch::Tensor& got0, con
 }
 
 void Report::check_out(const Fixture& f, const std::string& name, const torch::Tensor& got, double def) {
+  if (!f.has("out." + name)) return;
   check(name, got, f.out(name), f.tol("out." + name, def));
 }
 
@@ -162,6 +165,11 @@ std::vector<Line> run_all(const std::vector<std::string>& paths, bool print, boo
         r.skip("(no fixture kind)");
       } else if (CheckFn fn = find_checker(f.kind)) {
         fn(f, r);
+        // Every expected output must have been compared: one the checker never read is reported (a SKIP,
+        // a failure under --strict) instead of passing silently.
+        if (r.failures() == 0)
+          for (const auto& [k, v] : f.file.tensors)
+            if (k.rfind("out.", 0) == 0 && !f.read_outputs.count(k)) r.skip("unchecked output " + k);
       } else {
         r.skip(f.kind);
       }
@@ -175,6 +183,27 @@ std::vector<Line> run_all(const std::vector<std::string>& paths, bool print, boo
     if (print) std::fflush(stdout);
   }
   return all;
+}
+
+ModelConfig fixture_model_config(const Fixture& f) {
+  const nlohmann::json& c = f.config;
+  const nlohmann::json ours = config_to_json(ModelConfig{});
+  nlohmann::json j = nlohmann::json::object();
+  for (auto it = c.begin(); it != c.end(); ++it)
+    if (ours.contains(it.key()) && it.key() != "quirks" && it.key() != "n_levels") j[it.key()] = it.value();
+  if (c.contains("word_embed_size")) j["wordembed_dim"] = c["word_embed_size"];
+  if (c.contains("spectrogram_window")) j["spec_frames"] = c["spectrogram_window"];
+  if (c.contains("adam_betas") && c["adam_betas"].is_array() && c["adam_betas"].size() == 2) {
+    j["adam_beta1"] = c["adam_betas"][0];
+    j["adam_beta2"] = c["adam_betas"][1];
+  }
+  if (c.contains("discriminator_lr") && c["discriminator_lr"].is_number()) {
+    const double lr = j.contains("learning_rate") ? j["learning_rate"].get<double>() : ModelConfig{}.learning_rate;
+    j["discriminator_lr_weight"] = c["discriminator_lr"].get<double>() / lr;
+  }
+  ModelConfig cfg = config_from_json(j, f.path + " (config)");
+  resolve_config(cfg);
+  return cfg;
 }
 
 }  // namespace ha2g::parity

@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -22,7 +23,18 @@ struct Fixture {
   nlohmann::json tolerances;                    // metadata "tolerances" (object, may be empty)
 
   const torch::Tensor& in(const std::string& name) const { return file.at("in." + name); }
-  const torch::Tensor& out(const std::string& name) const { return file.at("out." + name); }
+  // Expected output "out.<name>"; every output read is remembered, so the harness can report the ones no
+  // checker looked at.
+  const torch::Tensor& out(const std::string& name) const {
+    read_outputs.insert("out." + name);
+    return file.at("out." + name);
+  }
+  // Expected tensor by full key (any prefix: "out.", "alt_v092.", ...), remembered like out().
+  const torch::Tensor& expected(const std::string& key) const {
+    read_outputs.insert(key);
+    return file.at(key);
+  }
+  mutable std::set<std::string> read_outputs;
   bool has(const std::string& name) const { return file.has(name); }
   // Weights with prefix "w.<module>." stripped to published state-dict names.
   std::map<std::string, torch::Tensor> module_weights(const std::string& module) const;
@@ -48,7 +60,8 @@ class Report {
   // Relative comparison |got − exp| ≤ rel·|exp| where |exp| > floor (elements below floor ignored).
   void check_rel(const std::string& output, const torch::Tensor& got, const torch::Tensor& expected, double rel,
                  double floor);
-  // Uses the fixture's stored tolerance for "out.<name>" (or def) against fixture.out(name).
+  // Uses the fixture's stored tolerance for "out.<name>" (or def) against fixture.out(name). An output the
+  // fixture does not hold is not checked (fixtures of other variants hold other outputs).
   void check_out(const Fixture& f, const std::string& name, const torch::Tensor& got, double def = 1e-4);
   // A boolean check with a message (e.g. vocabulary equality).
   void check_true(const std::string& output, bool ok, const std::string& note = "");

@@ -220,9 +220,4 @@ torch::Tensor resample_pose_seq(const torch::Tensor& poses, double duration_s, d
 
 int64_t round_half_even(double x) { return int64_t(std::nearbyint(x)); }
 
-int64_t spectrogram_length_from_motion_length(int64_t n_frames, double fps) {
-  double t = double(n_frames) / fps;
-  return round_half_even((t * 16000.0 - 1024.0) / 512.0 + 1.0);
-}
-
 }  // namespace ha2g

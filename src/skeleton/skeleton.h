@@ -71,7 +71,5 @@ torch::Tensor resample_pose_seq(const torch::Tensor& poses, double duration_s, d
 
 // Python's round() (half to even), used wherever the published code calls round.
 int64_t round_half_even(double x);
-// Spectrogram frames for n motion frames: round((n/fps·16000 − 1024)/512 + 1).
-int64_t spectrogram_length_from_motion_length(int64_t n_frames, double fps = 15.0);
 
 }  // namespace ha2g

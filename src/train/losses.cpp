@@ -55,6 +55,7 @@ DiversityTerms diversity_regularization(const torch::Tensor& out, const torch::T
 }
 
 torch::Tensor contrastive_ce(const torch::Tensor& text_feat, const torch::Tensor& audio_feat, ContrastiveLogits mode) {
+  require(mode != ContrastiveLogits::kDataset, "contrastive_ce", "resolve the logits mode first (config_contrastive_logits)");
   require(text_feat.sizes() == audio_feat.sizes() && text_feat.dim() >= 2, "contrastive_ce",
           "text and audio features must have the same shape, got " + shape_str(text_feat.sizes().vec()) + " and " +
               shape_str(audio_feat.sizes().vec()));

@@ -5,6 +5,7 @@
 
 #include <vector>
 
+#include "model/config.h"
 #include "skeleton/skeleton.h"
 
 namespace ha2g::train {
@@ -37,11 +38,6 @@ struct DiversityTerms {
 DiversityTerms diversity_regularization(const torch::Tensor& out, const torch::Tensor& out_rand, const torch::Tensor& z,
                                         const torch::Tensor& z_rand, double beta = 0.05, double clamp_min = -1000.0);
 
-// How the contrastive logits are formed from the distance d = ‖t_i − a_j‖ of L2-normalised rows.
-enum class ContrastiveLogits {
-  kInverse,         // TED-Expressive: 1/d, no epsilon, no clamp (published train_expressive)
-  kInverseClamped,  // TED Gesture: clamp(1/(d + 1e-8), min 1e-8) (published train)
-};
 // Cross-entropy over the rows of (N, C) features with labels = the diagonal (row i's positive is a_i).
 // Inputs may be (B, T, C): they are flattened to (B·T, C). Returns a scalar (positive CE).
 torch::Tensor contrastive_ce(const torch::Tensor& text_feat, const torch::Tensor& audio_feat,

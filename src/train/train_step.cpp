@@ -4,6 +4,7 @@
 #include "train/train_step.h"
 
 #include "common/error.h"
+#include "model/forward.h"
 #include "skeleton/skeleton.h"
 #include "train/losses.h"
 
@@ -61,15 +62,18 @@ void check_inputs(const ModelConfig& cfg, const StepInputs& in) {
     require(in.randperm.dim() == 1 && in.randperm.size(0) == b, "train_step", "randperm must be (B,)");
 }
 
-CascadeInput cascade_input(const std::vector<torch::Tensor>& audio, const StepInputs& in, const torch::Tensor& vid,
-                           const std::vector<torch::Tensor>& eps) {
-  CascadeInput c;
-  c.audio = audio;
-  c.text = in.text;
-  c.vid = vid;
-  c.seed = in.target;  // only the first n_pre_poses frames are read
-  c.eps = eps;
-  return c;
+// One cascade of the iteration on the shared audio side (the encoder ran once for all three).
+WindowOutput cascade(HA2GModel& model, const WindowAudio& audio, const StepInputs& in, const torch::Tensor& vid,
+                     const std::vector<torch::Tensor>& eps) {
+  WindowInputs w;
+  w.audio = audio;
+  w.text = in.text;
+  w.vid = vid;
+  w.seed = in.target;  // only the first n_pre_poses frames are read
+  w.eps = eps;
+  WindowPolicy p;
+  p.eps = EpsPolicy::Draw;  // training draws ε (torch's default generator) where none is given
+  return forward_window(model, w, p);
 }
 
 }  // namespace
@@ -83,8 +87,8 @@ StepResult train_step(HA2GModel& model, Optimizers& opt, const StepInputs& in, c
   StepResult r;
 
   // Audio encoder and contrastive text encoder run once per iteration (their graphs serve both steps).
-  AudioFeatures af = model->encode_audio(in.spec, in.vid, in.ref_frames);
-  std::vector<torch::Tensor> audio_in = model->level_audio(af);
+  const WindowAudio audio = encode_window_audio(model, in.spec, in.vid, in.ref_frames);
+  const AudioFeatures& af = audio.features;
   torch::Tensor text_feat = model->text->forward(in.text);
   auto targets = level_targets(cfg, L, in.target);
 
@@ -95,7 +99,7 @@ StepResult train_step(HA2GModel& model, Optimizers& opt, const StepInputs& in, c
     {
       // The fake poses are detached before D sees them, so the generators need no graph here.
       torch::NoGradGuard ng;
-      dc = run_cascade(model, cascade_input(audio_in, in, in.vid, in.eps_dstep));
+      dc = cascade(model, audio, in, in.vid, in.eps_dstep).cascade;
     }
     auto dis_real = model->dis->forward(in.target);
     auto dis_fake = model->dis->forward(dc.final_out().detach());
@@ -119,36 +123,37 @@ StepResult train_step(HA2GModel& model, Optimizers& opt, const StepInputs& in, c
   opt.audio->zero_grad();
   opt.text->zero_grad();
 
-  const auto logit_mode = sk.name == "ted_gesture" ? ContrastiveLogits::kInverseClamped : ContrastiveLogits::kInverse;
+  const ContrastiveLogits logit_mode = config_contrastive_logits(cfg);
   torch::Tensor c_pos, c_neg;
   if (cfg.loss_contrastive_pos_weight > 0.0) c_pos = contrastive_ce(text_feat, af.high, logit_mode);
   if (cfg.loss_contrastive_neg_weight > 0.0) c_neg = -contrastive_ce(text_feat, af.low, logit_mode);
 
-  CascadeOutput gc = run_cascade(model, cascade_input(audio_in, in, in.vid, in.eps_gstep));
+  CascadeOutput gc = cascade(model, audio, in, in.vid, in.eps_gstep).cascade;
   const torch::Tensor& out = gc.final_out();
-  auto huber = reconstruction_loss(gc.out, targets, 0.1);
-  r.final_huber = scaled_smooth_l1(out.detach(), targets.back(), 0.1).item<double>();
+  auto huber = reconstruction_loss(gc.out, targets, cfg.huber_beta);
+  r.final_huber = scaled_smooth_l1(out.detach(), targets.back(), cfg.huber_beta).item<double>();
   // The published code runs D on the fake poses even during warm-up (its BatchNorm statistics move).
   auto dis_output = model->dis->forward(out);
   auto gen_error = gan_generator_loss(dis_output);
 
   torch::Tensor loss, kld, div_reg;
-  const bool z_branch = (cfg.z_type == "speaker" || cfg.z_type == "random") && cfg.loss_reg_weight > 0.0;
+  const bool z_branch = (cfg.z_type == ZType::kSpeaker || cfg.z_type == ZType::kRandom) && cfg.loss_reg_weight > 0.0;
   if (z_branch) {
     torch::Tensor rand_vids = in.vid;
-    if (cfg.z_type == "speaker") {
+    if (cfg.z_type == ZType::kSpeaker) {
       auto perm = in.randperm.defined() ? in.randperm.to(in.vid.device(), torch::kInt64)
                                         : torch::randperm(in.vid.size(0), torch::TensorOptions().dtype(torch::kInt64)).to(in.vid.device());
       rand_vids = in.vid.index_select(0, perm);
     }
     // The shuffled-speaker cascade keeps the audio blend of the true speakers (published).
-    CascadeOutput rc = run_cascade(model, cascade_input(audio_in, in, rand_vids, in.eps_rand));
-    auto dv = diversity_regularization(out, rc.final_out(), gc.z.back(), rc.z.back());
+    CascadeOutput rc = cascade(model, audio, in, rand_vids, in.eps_rand).cascade;
+    auto dv = diversity_regularization(out, rc.final_out(), gc.z.back(), rc.z.back(), cfg.diversity_huber_beta,
+                                       cfg.diversity_clamp);
     div_reg = dv.loss;
     r.pose_l1 = dv.pose_l1.detach();
     r.z_l1 = dv.z_l1.detach();
     r.rand_vids = rand_vids;
-    if (cfg.z_type == "speaker") {
+    if (cfg.z_type == ZType::kSpeaker) {
       kld = kld_loss(gc.mu.back(), gc.logvar.back());
       loss = cfg.loss_regression_weight * huber + cfg.loss_kld_weight * kld + cfg.loss_reg_weight * div_reg;
     } else {
@@ -163,7 +168,7 @@ StepResult train_step(HA2GModel& model, Optimizers& opt, const StepInputs& in, c
   if (c_neg.defined()) loss = loss + cfg.loss_contrastive_neg_weight * c_neg;
   torch::Tensor phy;
   if (cfg.loss_physical_weight > 0.0) {
-    phy = physical_loss(out, sk, 1e-7);
+    phy = physical_loss(out, sk, cfg.physical_clamp_eps);
     loss = loss + cfg.loss_physical_weight * phy;
   }
   require(torch::isfinite(loss).item<bool>(), "train_step",
@@ -201,16 +206,6 @@ StepResult train_step(HA2GModel& model, Optimizers& opt, const StepInputs& in, c
     r.dis_fake_gstep = dis_output.detach();
   }
   return r;
-}
-
-torch::Tensor validation_l1(HA2GModel& model, const StepInputs& in, double* huber) {
-  const ModelConfig& cfg = model->config();
-  check_inputs(cfg, in);
-  torch::NoGradGuard ng;
-  AudioFeatures af = model->encode_audio(in.spec, in.vid, in.ref_frames);
-  CascadeOutput c = run_cascade(model, cascade_input(model->level_audio(af), in, in.vid, in.eps_gstep));
-  if (huber) *huber = reconstruction_loss(c.out, level_targets(cfg, model->n_levels(), in.target), 0.1).item<double>();
-  return torch::l1_loss(c.final_out(), in.target);
 }
 
 }  // namespace ha2g::train

@@ -65,11 +65,6 @@ struct StepResult {
 // uses batch statistics as published). Error when shapes do not fit the config.
 StepResult train_step(HA2GModel& model, Optimizers& opt, const StepInputs& in, const StepOptions& so = {});
 
-// Validation loss of one batch as the published evaluate_testset computes it (generators and audio
-// encoder in eval mode by the caller; random speakers and eps given or drawn): L1 between the level-L
-// output and the target. Also returns the Huber reconstruction sum when `huber` is given.
-torch::Tensor validation_l1(HA2GModel& model, const StepInputs& in, double* huber = nullptr);
-
 // The weighted terms of the published ret dict as (name, value) in the published order.
 std::vector<std::string> loss_term_names();
 

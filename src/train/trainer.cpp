@@ -15,7 +15,9 @@
 #include "common/error.h"
 #include "common/progress.h"
 #include "common/runtime.h"
+#include "common/seeds.h"
 #include "data/loader.h"
+#include "eval/evaluator.h"
 #include "eval/metrics.h"
 #include "modelfile/model_file.h"
 #include "model/discriminator.h"
@@ -56,6 +58,7 @@ ModelConfig finalize_config(ModelConfig cfg, const data::Dataset& ds, const std:
           "n_words " + std::to_string(cfg.n_words) + " differs from the dataset vocabulary (" + std::to_string(nw) + ")");
   require(cfg.n_speakers == ns, where,
           "n_speakers " + std::to_string(cfg.n_speakers) + " differs from the dataset's speakers (" + std::to_string(ns) + ")");
+  resolve_config(cfg);
   validate_config(cfg, where);
   return cfg;
 }
@@ -87,41 +90,31 @@ struct ValResult {
   int64_t n = 0;
 };
 
-// Published evaluate_testset: eval mode, random speaker per sample (1..n_spk−1), ε ~ N(0, I), L1 of the
-// final level over all frames; FGD of the autoencoder latents when `ae` is given. Drawn from a generator
-// seeded by (seed, epoch) so validation is reproducible and leaves the training random stream alone.
+// Published evaluate_testset: the evaluation protocol's window generation (eval::generate_eval_batch: a
+// random speaker per sample, ε by quirks.eps_in_eval), L1 of the final level over all frames, the
+// reconstruction sum, FGD of the autoencoder latents when `ae` is given. Drawn from the validation stream of
+// (seed, epoch), so validation is reproducible and leaves the training random stream alone.
 ValResult validate(HA2GModel& model, data::Loader& loader, uint64_t seed, int64_t epoch, torch::Device dev,
                    MotionAE* ae) {
   const ModelConfig& cfg = model->config();
   model->eval();
   torch::NoGradGuard ng;
-  auto gen = at::make_generator<at::CPUGeneratorImpl>(seed * 1000003ULL + uint64_t(epoch) + 17ULL);
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(derive_seed(seed, SeedStream::kValidation, uint64_t(epoch)));
   ValResult v;
   double l1 = 0, huber = 0;
   std::vector<torch::Tensor> real_f, gen_f;
   loader.start_epoch(0);
   while (auto b = loader.next()) {
-    StepInputs in = batch_inputs(*b, dev);
     const int64_t bs = b->size();
-    if (cfg.n_speakers > 1)
-      in.vid = torch::randint(1, cfg.n_speakers, {bs}, gen, torch::TensorOptions().dtype(torch::kInt64)).to(dev);
-    for (int k = 0; k < model->n_levels(); ++k)
-      in.eps_gstep.push_back(torch::randn({bs, cfg.z_size}, gen).to(dev));
-    AudioFeatures af = model->encode_audio(in.spec, in.vid, in.ref_frames);
-    CascadeInput ci;
-    ci.audio = model->level_audio(af);
-    ci.text = in.text;
-    ci.vid = in.vid;
-    ci.seed = in.target;
-    ci.eps = in.eps_gstep;
-    CascadeOutput c = run_cascade(model, ci);
-    l1 += torch::l1_loss(c.final_out(), in.target).item<double>() * double(bs);
+    const torch::Tensor target = b->poses.to(dev);
+    const WindowOutput w = eval::generate_eval_batch(model, *b, gen, cfg.quirks, -1, dev);
+    l1 += torch::l1_loss(w.final_out(), target).item<double>() * double(bs);
     std::vector<torch::Tensor> tg;
-    for (int k = 0; k < model->n_levels(); ++k) tg.push_back(level_target(cfg, k, in.target));
-    huber += reconstruction_loss(c.out, tg, 0.1).item<double>() * double(bs);
+    for (int k = 0; k < model->n_levels(); ++k) tg.push_back(level_target(cfg, k, target));
+    huber += reconstruction_loss(w.cascade.out, tg, cfg.huber_beta).item<double>() * double(bs);
     if (ae) {
-      real_f.push_back((*ae)->encode(in.target).to(torch::kCPU));
-      gen_f.push_back((*ae)->encode(c.final_out()).to(torch::kCPU));
+      real_f.push_back((*ae)->encode(target).to(torch::kCPU));
+      gen_f.push_back((*ae)->encode(w.final_out()).to(torch::kCPU));
     }
     v.n += bs;
   }
@@ -402,22 +395,27 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
   const auto t_start = Clock::now();
   require(!o.data_dir.empty(), "--data", "no dataset given");
   require(!o.out_dir.empty(), "--out", "no output folder given");
-  require(o.epochs >= 0, "--epochs", "must be ≥ 0");
-  require(o.batch_size >= 2, "--batch-size", "must be ≥ 2 (BatchNorm batch statistics)");
-  require(o.learning_rate > 0 && o.lr_step_epochs > 0 && o.lr_gamma > 0, "train-ae", "bad learning-rate schedule");
   auto ds = data::Dataset::open(o.data_dir);
+  AeConfig cfg = o.config;
+  const std::string where = o.config_source.empty() ? "train-ae config" : o.config_source;
+  if (o.config_source.empty()) cfg.dataset = ds->skeleton().name;
+  validate_config(cfg, where);
+  resolve_config(cfg);
+  require(cfg.dataset == ds->skeleton().name, where,
+          "config dataset '" + cfg.dataset + "' does not match the data's skeleton '" + ds->skeleton().name + "'");
+  require(cfg.batch_size >= 2, where, "batch_size must be ≥ 2 (BatchNorm batch statistics)");
   const torch::Device dev = parse_device(o.device);
   ensure_dir(o.out_dir);
   torch::manual_seed(o.seed);
-  const int64_t pose_dim = ds->skeleton().pose_dim();
-  MotionAE ae(MotionAEOptions(pose_dim).latent_dim(o.latent_dim).linear_leaky_slope(o.linear_leaky_slope));
+  MotionAE ae(MotionAEOptions(cfg.pose_dim).latent_dim(cfg.latent_dim).linear_leaky_slope(cfg.linear_leaky_slope));
   ae->to(dev);
-  torch::optim::Adam adam(ae->parameters(),
-                          torch::optim::AdamOptions(o.learning_rate).betas({o.adam_beta1, o.adam_beta2}).eps(1e-8));
+  torch::optim::Adam adam(ae->parameters(), torch::optim::AdamOptions(cfg.learning_rate)
+                                                .betas({cfg.adam_beta1, cfg.adam_beta2})
+                                                .eps(1e-8));
 
   data::LoaderOptions lo;
   lo.split = "train";
-  lo.batch_size = o.batch_size;
+  lo.batch_size = cfg.batch_size;
   lo.seed = uint64_t(o.seed);
   lo.workers = o.workers;
   lo.limit = o.limit_train;
@@ -428,7 +426,7 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
   vo.shuffle = false;
   vo.limit = o.limit_val;
   int64_t n_val = vo.limit > 0 ? std::min(vo.limit, ds->size(vo.split)) : ds->size(vo.split);
-  vo.batch_size = std::max<int64_t>(2, std::min<int64_t>(o.batch_size, n_val));
+  vo.batch_size = std::max<int64_t>(2, std::min<int64_t>(cfg.batch_size, n_val));
   data::Loader val_loader(ds, vo);
 
   const std::string best_path = (fs::path(o.out_dir) / "fgd_net.safetensors").string();
@@ -444,7 +442,7 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
     val_loader.start_epoch(0);
     while (auto b = val_loader.next()) {
       auto x = b->poses.to(dev);
-      s += autoencoder_loss(ae->forward(x).recon, x, o.cos_weight).loss.item<double>();  // summed over the batch
+      s += autoencoder_loss(ae->forward(x).recon, x, cfg.cos_weight).loss.item<double>();  // summed over the batch
       n += b->size();
     }
     ae->train();
@@ -454,22 +452,22 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
   AeTrainSummary sum;
   sum.best_val_loss = INFINITY;
   sum.first_val_loss = val_loss();
-  nlohmann::json base_info = {{"dataset", o.data_dir}, {"seed", o.seed}, {"trained_by", "ha2g train-ae"}};
-  for (int64_t epoch = 0; epoch < o.epochs; ++epoch) {
+  nlohmann::json base_info = {{"dataset", o.data_dir}, {"seed", o.seed}, {"trained_by", "ha2g train-ae"}, {"config", config_json(cfg)}};
+  for (int64_t epoch = 0; epoch < cfg.epochs; ++epoch) {
     const auto t_epoch = Clock::now();
     // StepLR(step_size, gamma) stepped once per epoch.
-    const double lr = o.learning_rate * std::pow(o.lr_gamma, double(epoch / o.lr_step_epochs));
+    const double lr = cfg.learning_rate * std::pow(cfg.lr_gamma, double(epoch / cfg.lr_step_epochs));
     static_cast<torch::optim::AdamOptions&>(adam.param_groups()[0].options()).lr(lr);
     ae->train();
     train_loader.start_epoch(epoch);
-    Progress bar("ae epoch " + std::to_string(epoch + 1) + "/" + std::to_string(o.epochs), train_loader.num_batches(),
+    Progress bar("ae epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.epochs), train_loader.num_batches(),
                  o.progress);
     double s = 0;
     int64_t n = 0;
     while (auto b = train_loader.next()) {
       auto x = b->poses.to(dev);
       adam.zero_grad();
-      auto t = autoencoder_loss(ae->forward(x).recon, x, o.cos_weight);
+      auto t = autoencoder_loss(ae->forward(x).recon, x, cfg.cos_weight);
       require(torch::isfinite(t.loss).item<bool>(), "train-ae", "loss is not finite (diverged or bad data)");
       t.loss.backward();
       adam.step();

@@ -56,17 +56,10 @@ struct TrainSummary {
 TrainSummary run_training(const TrainOptions& opt);
 
 struct AeTrainOptions {
+  AeConfig config;                 // network and training settings (YAML, configs/fgd_ae_*.yml)
+  std::string config_source = "";  // the YAML it came from; empty = defaults, dataset taken from the data
   std::string data_dir, out_dir;
   std::string device = "cpu";
-  int64_t epochs = 180;
-  int64_t batch_size = 64;
-  double learning_rate = 5e-4;
-  double adam_beta1 = 0.5, adam_beta2 = 0.999;
-  int64_t lr_step_epochs = 30;     // StepLR: lr ×= gamma every lr_step_epochs
-  double lr_gamma = 0.1;
-  double cos_weight = 0.001;
-  int64_t latent_dim = 128;
-  double linear_leaky_slope = 1.0; // published quirk (fgd_leaky_slope1); 0.2 = fixed
   int64_t seed = 0;
   int64_t limit_train = 0, limit_val = 0;
   int workers = 2;
