@@ -54,7 +54,7 @@ endfunction()
 set(HA2G_FUZZ_COMMON ${HA2G_SRC}/common/error.cpp ${HA2G_SRC}/common/atomic_file.cpp)
 
 ha2g_add_fuzz(fuzz_wav SOURCES ${HA2G_SRC}/audio/wav.cpp ${HA2G_FUZZ_COMMON} LIBS PkgConfig::SNDFILE)
-ha2g_add_fuzz(fuzz_words SOURCES ${HA2G_SRC}/text/words.cpp ${HA2G_FUZZ_COMMON} LIBS nlohmann_json::nlohmann_json)
+ha2g_add_fuzz(fuzz_words SOURCES ${HA2G_SRC}/text/words.cpp ${HA2G_SRC}/text/words_write.cpp ${HA2G_FUZZ_COMMON} LIBS nlohmann_json::nlohmann_json)
 ha2g_add_fuzz(fuzz_npy TORCH SOURCES ${HA2G_SRC}/io/npy.cpp ${HA2G_FUZZ_COMMON} LIBS nlohmann_json::nlohmann_json)
 ha2g_add_fuzz(fuzz_safetensors TORCH SOURCES ${HA2G_SRC}/io/safetensors.cpp ${HA2G_FUZZ_COMMON}
               LIBS nlohmann_json::nlohmann_json)

@@ -1,5 +1,6 @@
 // libFuzzer target: word-timing files (TextGrid long/short, JSON, TSV) parse or fail with ha2g::Error.
 // The first byte picks the reader (auto-detect / TextGrid / JSON / TSV); the rest is the file content.
+// Whatever parses is written back as JSON and TSV and must read back as the same number of words.
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -46,6 +47,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     std::vector<ha2g::Word> w = ha2g::parse_words(text, "fuzz", o);
     (void)ha2g::frame_word_slots(w, [](const std::string& s) { return int64_t(s.size()); }, 0.0, 34.0 / 15, 34, 1.0 / 15);
+    for (ha2g::WordFormat f : {ha2g::WordFormat::kJson, ha2g::WordFormat::kTsv}) {
+      ha2g::WordWriteOptions wo;
+      wo.format = f;
+      ha2g::WordReadOptions ro;
+      ro.format = f;
+      if (ha2g::parse_words(ha2g::format_words(w, wo), "roundtrip", ro).size() != w.size()) __builtin_trap();
+    }
+    ha2g::WordWriteOptions tg;
+    tg.format = ha2g::WordFormat::kTextGrid;
+    (void)ha2g::parse_words(ha2g::format_words(w, tg), "roundtrip.TextGrid", {});
   } catch (const ha2g::Error&) {
   }
   (void)ha2g::normalize_string(text);

@@ -183,3 +183,38 @@ TEST(Tts, SpeaksWithIncreasingWordTimes) {
   bad.voice = "no-such-voice-xyz";
   expect_error_mentions([&] { speak("hello", bad); }, "voice");
 }
+
+TEST(WordsWrite, EveryFormatReadsBack) {
+  const std::vector<Word> w = {{"Hello", 0.25, 0.6}, {"quote\"d", 0.6, 0.9}, {"world", 1.2, 1.7}};
+  WordWriteOptions o;
+  o.extra = nlohmann::json::array({{{"confidence", 0.9}}, {{"interpolated", true}}, nlohmann::json::object()});
+  o.meta = {{"source", "test"}};
+  o.duration = 2.5;
+  const std::string d = ha2g::test::temp_dir("words_write");
+  for (const char* name : {"w.json", "w.tsv", "w.TextGrid"}) {
+    const std::string p = d + "/" + name;
+    write_words(p, w, o);
+    WordReadOptions r;
+    r.normalize = false;
+    const auto back = load_words(p, r);
+    ASSERT_EQ(back.size(), w.size()) << name;
+    for (size_t i = 0; i < w.size(); ++i) {
+      EXPECT_EQ(back[i].word, w[i].word) << name;
+      EXPECT_NEAR(back[i].start, w[i].start, 1e-9) << name;
+      EXPECT_NEAR(back[i].end, w[i].end, 1e-9) << name;
+    }
+  }
+  const auto j = nlohmann::json::parse(format_words(w, o));
+  EXPECT_EQ(j["source"], "test");
+  EXPECT_EQ(j["words"][0]["confidence"], 0.9);
+  EXPECT_EQ(j["words"][1]["interpolated"], true);
+  o.format = WordFormat::kTsv;
+  EXPECT_EQ(format_words(w, o).rfind("start\tend\tword\tconfidence\tinterpolated\n", 0), 0u);
+  // The TextGrid tiles [0, duration] with empty intervals in the gaps.
+  o.format = WordFormat::kTextGrid;
+  const std::string tg = format_words(w, o);
+  EXPECT_NE(tg.find("xmax = 2.500"), std::string::npos);
+  EXPECT_NE(tg.find("intervals: size = 6"), std::string::npos) << tg;
+  o.extra = nlohmann::json::array();
+  EXPECT_THROW(format_words(w, o), Error);
+}

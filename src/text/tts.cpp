@@ -48,7 +48,55 @@ std::string espeak_error(espeak_ERROR e) {
 bool starts_word(unsigned char c) { return c >= 0x80 || std::isalnum(c); }
 bool is_word_char(unsigned char c) { return starts_word(c) || c == '\'' || c == '-'; }
 
+// Caller holds g_espeak_mutex. Initialises espeak-ng once; Error when it cannot.
+int espeak_ready(const std::string& where) {
+  if (g_espeak_rate == 0) {
+    int r = espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, 0, nullptr, espeakINITIALIZE_DONT_EXIT);
+    g_espeak_rate = r > 0 ? r : -1;
+  }
+  require(g_espeak_rate > 0, where, "espeak-ng could not be initialised (is espeak-ng-data installed?)");
+  return g_espeak_rate;
+}
+
 }  // namespace
+
+std::vector<std::vector<std::string>> phonemize(const std::string& text, const std::string& voice) {
+  const std::string where = "espeak-ng";
+  require(text.size() <= (size_t(1) << 16), where, "text to phonemize too long (over 64 kB)");
+  std::string ipa;
+  {
+    std::lock_guard<std::mutex> lock(g_espeak_mutex);
+    espeak_ready(where);
+    espeak_ERROR e = espeak_SetVoiceByName(voice.c_str());
+    require(e == EE_OK, where, "espeak-ng voice '" + voice + "': " + espeak_error(e));
+    const void* p = text.c_str();
+    // Mode: IPA (bit 1), phonemes separated by '_' (bits 8-23); one call per clause.
+    const int mode = 0x02 | (int('_') << 8);
+    for (int guard = 0; p && guard < 100000; ++guard) {
+      const char* r = espeak_TextToPhonemes(&p, espeakCHARS_UTF8, mode);
+      if (r) ipa += std::string(r) + " ";
+    }
+  }
+  std::vector<std::vector<std::string>> out;
+  std::vector<std::string> word;
+  std::string ph;
+  auto end_phoneme = [&] {
+    if (!ph.empty()) word.push_back(ph);
+    ph.clear();
+  };
+  for (char c : ipa) {
+    if (c == '_') {
+      end_phoneme();
+    } else if (c == ' ' || c == '\n' || c == '\t') {
+      end_phoneme();
+      if (!word.empty()) out.push_back(word);
+      word.clear();
+    } else {
+      ph += c;
+    }
+  }
+  return out;
+}
 
 Speech speak(const std::string& text, const SpeechOptions& o, int sample_rate) {
   const std::string where = "tts";
@@ -64,12 +112,7 @@ Speech speak(const std::string& text, const SpeechOptions& o, int sample_rate) {
   int native_rate = 0;
   {
     std::lock_guard<std::mutex> lock(g_espeak_mutex);
-    if (g_espeak_rate == 0) {
-      int r = espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, 0, nullptr, espeakINITIALIZE_DONT_EXIT);
-      g_espeak_rate = r > 0 ? r : -1;
-    }
-    require(g_espeak_rate > 0, where, "espeak-ng could not be initialised (is espeak-ng-data installed?)");
-    native_rate = g_espeak_rate;
+    native_rate = espeak_ready(where);
     espeak_SetSynthCallback(synth_callback);
     espeak_ERROR e = espeak_SetVoiceByName(o.voice.c_str());
     require(e == EE_OK, where, "espeak-ng voice '" + o.voice + "': " + espeak_error(e));

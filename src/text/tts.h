@@ -28,4 +28,9 @@ struct Speech {
 // Error when espeak-ng or the voice is unavailable, or the text yields no audio.
 Speech speak(const std::string& text, const SpeechOptions& o = {}, int sample_rate = 16000);
 
+// The phonemes espeak-ng would speak for `text` with `voice`, in IPA: one list per spoken word, one
+// phoneme per element, stress marks kept ("hello" → {{"h", "ə", "l", "ˈoʊ"}}; "1990" gives several words).
+// Error when espeak-ng or the voice is unavailable.
+std::vector<std::vector<std::string>> phonemize(const std::string& text, const std::string& voice = "en-us");
+
 }  // namespace ha2g

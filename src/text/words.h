@@ -1,6 +1,8 @@
-// Word timings: Praat TextGrid (long/short text), JSON and TSV readers, the dataset's word normalisation,
+// Word timings: Praat TextGrid (long/short text), JSON and TSV readers and writers, the dataset's word normalisation,
 // and the per-frame word slots of the text encoder input (DESIGN §5).
 #pragma once
+#include <nlohmann/json.hpp>
+
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -29,6 +31,20 @@ std::vector<Word> parse_words(const std::string& text, const std::string& source
 std::vector<Word> parse_textgrid(const std::string& text, const std::string& source, const std::string& tier = "");
 std::vector<Word> parse_words_json(const std::string& text, const std::string& source);
 std::vector<Word> parse_words_tsv(const std::string& text, const std::string& source);
+
+struct WordWriteOptions {
+  WordFormat format = WordFormat::kAuto;  // auto: by extension (.TextGrid, .tsv/.txt, else JSON)
+  nlohmann::json extra;                   // optional: one object per word, its fields written too (JSON keys, TSV columns)
+  nlohmann::json meta;                    // optional: top-level fields of the JSON object
+  double duration = 0;                    // audio length: the TextGrid's xmax (at least the last word's end)
+};
+
+// A word list as text in one of the formats load_words reads back: JSON {"words": [{"word", "start",
+// "end", ...}], ...meta}, TSV with a header (start, end, word, extra columns), or a long-text TextGrid
+// (tier "words", gaps as empty intervals). Times in seconds with millisecond precision.
+std::string format_words(const std::vector<Word>& words, const WordWriteOptions& o);
+// Same, written atomically to `path` (format from the extension unless given).
+void write_words(const std::string& path, const std::vector<Word>& words, WordWriteOptions o = {});
 
 // The published preprocessing's normalize_string: lower-case, accents folded to ASCII, apostrophes removed,
 // ",.!?" kept as separate tokens, every other non-letter run becomes one space, trimmed.
