@@ -28,6 +28,7 @@ pkg_check_modules(LMDB REQUIRED IMPORTED_TARGET lmdb)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil libswscale libswresample)
+pkg_check_modules(POCKETSPHINX REQUIRED pocketsphinx sphinxbase)
 find_path(ESPEAK_INCLUDE_DIR espeak-ng/speak_lib.h REQUIRED)
 find_library(ESPEAK_LIBRARY espeak-ng REQUIRED)
 
