@@ -134,6 +134,7 @@ PipelineReport run_pipeline(const std::vector<float>& samples_16k, const std::ve
                         {"n_words", words.size()},
                         {"device", opt.device},
                         {"quirks", quirks}};
+  if (!opt.words_info.is_null()) m.info["settings"]["words"] = opt.words_info;
   m.info["audio"] = audio_info;
   m.info["audio"]["seconds"] = duration;
 

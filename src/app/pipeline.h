@@ -25,6 +25,7 @@ struct PipelineOptions {
   int width = 640, height = 480;
   std::string codec = "auto";
   bool progress = true;
+  nlohmann::json words_info;       // where the words came from (app/words.h ResolvedWords::info()): settings.words
 };
 
 // "json,npy" → {"json", "npy"}; Error on an unknown format or an empty list.

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "cli/asr_args.h"
 #include "cli/command.h"
 #include "common/error.h"
 #include "data/build.h"
@@ -50,6 +51,8 @@ struct BuildArgs {
   std::string clips, out, skeleton, normalize_with = "skeleton", resampler = "resampy";
   bool overwrite = false, quiet = false, no_window_filter = false, no_clip_filter = false, float32_audio = false;
   double min_duration = 3.0;
+  std::string words_from = "file";
+  AsrArgs asr;
 };
 
 void add_build_options(CLI::App* b, BuildArgs& a) {
@@ -63,6 +66,12 @@ void add_build_options(CLI::App* b, BuildArgs& a) {
   b->add_flag("--float32-audio", a.float32_audio, "mel from float32 audio and store float32 (published: float16)");
   b->add_flag("--overwrite", a.overwrite, "replace an existing dataset in --out");
   b->add_flag("-q,--quiet", a.quiet, "no progress output");
+  b->add_option("--words-from", a.words_from,
+                "window words: file (the manifest's, published) | asr (recognized from the audio: HA2G-ASR) | "
+                "align (each clip's \"transcript\" aligned to its audio)")
+      ->check(CLI::IsMember({"file", "asr", "align"}))
+      ->default_val("file");
+  add_asr_options(*b, a.asr);
 }
 
 data::BuildOptions to_options(const BuildArgs& a) {
@@ -76,6 +85,8 @@ data::BuildOptions to_options(const BuildArgs& a) {
   o.audio_float16 = !a.float32_audio;
   o.overwrite = a.overwrite;
   o.progress = !a.quiet;
+  o.words_from = a.words_from;
+  o.asr = asr_options_from(a.asr, 0);
   return o;
 }
 

@@ -2,7 +2,9 @@
 #include <cstdio>
 #include <memory>
 
+#include "app/words.h"
 #include "audio/audio.h"
+#include "cli/asr_args.h"
 #include "cli/command.h"
 #include "common/atomic_file.h"
 #include "common/runtime.h"
@@ -45,7 +47,7 @@ void add_common(CLI::App& app, CommonArgs& a) {
   app.add_flag("-q,--quiet", a.quiet, "no progress bars");
 }
 
-int finish(const CommonArgs& a, const std::vector<float>& samples, const std::vector<Word>& words,
+int finish(const CommonArgs& a, const std::vector<float>& samples, const ResolvedWords& words,
            const nlohmann::json& audio_info) {
   use_all_cores(a.threads);
   PipelineOptions p = a.p;
@@ -53,7 +55,10 @@ int finish(const CommonArgs& a, const std::vector<float>& samples, const std::ve
   p.bone_lengths = parse_bone_lengths(a.bone_lengths);
   p.trim_to_audio = !a.no_trim;
   p.progress = !a.quiet;
-  PipelineReport rep = run_pipeline(samples, words, audio_info, p);
+  p.words_info = words.info();
+  for (const auto& w : words.warnings) std::fprintf(stderr, "warning: words: %s\n", w.c_str());
+  PipelineReport rep = run_pipeline(samples, words.words, audio_info, p);
+  if (words.source != "none") rep.written.push_back(write_words_json(p.out_dir, words));
   for (const auto& w : rep.written) std::printf("wrote %s\n", w.c_str());
   std::printf("%s\n", rep.summary.c_str());
   return 0;
@@ -61,23 +66,43 @@ int finish(const CommonArgs& a, const std::vector<float>& samples, const std::ve
 
 Command generate_cmd(
     "generate",
-    "Generate gestures for speech of any length: gestures.json/.npy/.bvh/.mp4 in --out.\n"
+    "Generate gestures for speech of any length: gestures.json/.npy/.bvh/.mp4 (and words.json, the words\n"
+    "used) in --out. Words: --words as given, --transcript aligned to the speech, else recognized (--asr off:\n"
+    "none).\n"
     "The log-mel of the whole input is computed once; 34-frame windows at a 2 s stride are generated in turn,\n"
-    "each seeded by the previous one and cross-faded over 4 frames (DESIGN §8).",
+    "each seeded by the previous one and cross-faded over 4 frames (DESIGN §8).\n"
+    "Example: ha2g generate --audio talk.wav --transcript talk.txt --out out",
     [](CLI::App& app) {
       auto a = std::make_shared<CommonArgs>();
       auto audio = std::make_shared<std::string>();
       auto words = std::make_shared<std::string>();
       auto resampler = std::make_shared<std::string>("resampy");
       app.add_option("--audio", *audio, "speech file (wav/flac/ogg, any rate, mono or stereo)")->required();
-      app.add_option("--words", *words, "word timings: Praat TextGrid, JSON or TSV (optional)");
+      auto transcript = std::make_shared<std::string>();
+      auto asr_mode = std::make_shared<std::string>("on");
+      auto asr_args = std::make_shared<AsrArgs>();
+      app.add_option("--words", *words, "word timings: Praat TextGrid, JSON or TSV (used as given)");
+      app.add_option("--transcript", *transcript,
+                     "what is said (text, or a text file) without times: aligned to the speech");
+      app.add_option("--asr", *asr_mode,
+                     "without --words/--transcript: on = recognize the words (pocketsphinx, English), off = no "
+                     "words (the text branch sees padding only)")
+          ->check(CLI::IsMember({"on", "off"}))
+          ->default_val("on");
+      add_asr_options(app, *asr_args);
       app.add_option("--resampler", *resampler, "resampy (librosa 0.8.1, default) | resampy-0.4.2 | soxr_hq (fast)")
           ->default_val("resampy");
       add_common(app, *a);
       return [=]() {
         std::vector<float> samples = load_audio_16k(*audio, parse_resampler(*resampler, "--resampler"));
-        std::vector<Word> w;
-        if (!words->empty()) w = load_words(*words);
+        ensure_dir(a->p.out_dir);  // before recognition: fail early on an unwritable folder
+        WordsRequest wr;
+        wr.words_file = *words;
+        wr.transcript = *transcript;
+        wr.asr = *asr_mode == "on";
+        wr.asr_options = asr_options_from(*asr_args, a->threads);
+        wr.progress = !a->quiet;
+        const ResolvedWords w = resolve_words(samples, wr);
         return finish(*a, samples, w, {{"file", *audio}, {"words_file", *words}, {"resampler", *resampler}});
       };
     });
@@ -100,13 +125,7 @@ Command say_cmd(
         const std::string wav = a->p.out_dir + "/speech.wav";
         write_wav(wav, s.samples, s.sample_rate);
         std::printf("wrote %s (%.1f s, %zu words)\n", wav.c_str(), s.duration_s(), s.words.size());
-        std::vector<Word> w;
-        for (const auto& x : s.words) {
-          Word n = x;
-          n.word = normalize_word(x.word);
-          if (!n.word.empty()) w.push_back(n);
-        }
-        return finish(*a, s.samples, w, {{"file", wav}, {"text", *text}, {"voice", so->voice}});
+        return finish(*a, s.samples, known_words(s.words, "tts"), {{"file", wav}, {"text", *text}, {"voice", so->voice}});
       };
     });
 

@@ -1,0 +1,74 @@
+// Word resolution for requests (see words.h).
+#include "app/words.h"
+
+#include <filesystem>
+
+#include "common/error.h"
+
+namespace ha2g {
+
+nlohmann::json ResolvedWords::info() const {
+  nlohmann::json j{{"source", source}, {"n_words", words.size()}, {"warnings", warnings}};
+  if (!file.empty()) j["file"] = file;
+  if (source == "aligned" || source == "asr") {
+    for (const auto& [k, v] : transcript.info().items())
+      if (k != "source" && k != "warnings" && k != "n_words") j[k] = v;
+  }
+  return j;
+}
+
+ResolvedWords resolve_words(const std::vector<float>& samples_16k, const WordsRequest& r) {
+  require(r.words_file.empty() || r.transcript.empty(), "--transcript",
+          "give either word timings (--words) or a transcript to align (--transcript), not both");
+  ResolvedWords w;
+  if (!r.words_file.empty()) {
+    w.source = "given";
+    w.file = r.words_file;
+    w.words = load_words(r.words_file);
+    return w;
+  }
+  if (!r.transcript.empty()) {
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(r.transcript, ec)) w.file = r.transcript;
+    const std::string text = asr::read_transcript(r.transcript);
+    w.source = "aligned";
+    w.transcript = asr::align(samples_16k, asr::transcript_tokens(text), r.asr_options, r.progress);
+  } else if (r.asr) {
+    w.source = "asr";
+    w.transcript = asr::recognize(samples_16k, r.asr_options, r.progress);
+  } else {
+    return w;
+  }
+  w.words = w.transcript.model_words();
+  w.warnings = w.transcript.warnings;
+  return w;
+}
+
+ResolvedWords known_words(const std::vector<Word>& words, const std::string& source) {
+  ResolvedWords w;
+  w.source = source;
+  for (const Word& x : words) {
+    Word n = x;
+    n.word = normalize_word(x.word);
+    if (!n.word.empty()) w.words.push_back(std::move(n));
+  }
+  return w;
+}
+
+std::string write_words_json(const std::string& out_dir, const ResolvedWords& w) {
+  const std::string path = (std::filesystem::path(out_dir) / "words.json").string();
+  WordWriteOptions o;
+  o.format = WordFormat::kJson;
+  o.meta = w.info();
+  if (w.source == "aligned" || w.source == "asr") {
+    std::vector<Word> as_written;
+    for (const auto& t : w.transcript.words) as_written.push_back({t.word, t.start, t.end});
+    o.extra = w.transcript.extras();
+    write_words(path, as_written, o);
+  } else {
+    write_words(path, w.words, o);
+  }
+  return path;
+}
+
+}  // namespace ha2g
