@@ -3,11 +3,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
 
+#include "asr/transcribe.h"
 #include "audio/features.h"
 #include "audio/resample.h"
 #include "audio/wav.h"
@@ -62,8 +64,10 @@ std::vector<ClipSpec> read_manifest(const std::string& dir) {
     require(j.contains("fps") && j["fps"].is_number(), where, "missing numeric \"fps\" (keypoint frame rate)");
     c.fps = j["fps"].get<double>();
     require(std::isfinite(c.fps) && c.fps > 0 && c.fps <= 1000, where, "\"fps\" must be in (0, 1000]");
-    require(j.contains("words"), where, "missing \"words\" (a TextGrid/JSON/TSV file or an inline array)");
-    if (j["words"].is_string()) {
+    c.transcript = str("transcript", false);
+    if (!j.contains("words")) {
+      // Checked by the build: only --words-from asr|align can do without.
+    } else if (j["words"].is_string()) {
       c.words_file = j["words"].get<std::string>();
     } else {
       require(j["words"].is_array(), where, "\"words\" must be a file name or an array of [word, start, end]");
@@ -86,7 +90,10 @@ void write_manifest(const std::string& dir, const std::vector<ClipSpec>& clips) 
     for (const auto& c : clips) {
       nlohmann::json j{{"name", c.name}, {"audio", c.audio}, {"keypoints", c.keypoints}, {"fps", c.fps},
                        {"video", c.video}, {"speaker", c.speaker}};
-      if (c.inline_words) {
+      if (!c.transcript.empty()) j["transcript"] = c.transcript;
+      if (!c.has_words()) {
+        // no words: --words-from asr|align
+      } else if (c.inline_words) {
         nlohmann::json w = nlohmann::json::array();
         for (const auto& x : c.words) w.push_back({x.text, x.start, x.end});
         j["words"] = w;
@@ -233,6 +240,8 @@ torch::Tensor load_keypoints(const ClipSpec& c, const std::string& dir, const Sk
 }
 
 std::vector<WindowRecord::Word> clip_words(const ClipSpec& c, const std::string& dir) {
+  require(c.has_words(), (fs::path(dir) / "clips.jsonl").string() + ":" + std::to_string(c.line),
+          "missing \"words\" (a TextGrid/JSON/TSV file or an inline array; or build with --words-from asr|align)");
   std::vector<WindowRecord::Word> w;
   if (c.inline_words) {
     w = c.words;
@@ -249,6 +258,28 @@ std::vector<WindowRecord::Word> clip_words(const ClipSpec& c, const std::string&
   }
   // get_words_in_time_range stops at the first word after the window: keep the list in time order.
   std::stable_sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.start < b.start; });
+  return out;
+}
+
+// --words-from asr|align: the clip's words from its 16 kHz audio; a summary per clip goes into `log`.
+std::vector<WindowRecord::Word> clip_words_from_audio(const ClipSpec& c, const std::string& dir,
+                                                      const std::vector<float>& audio16k, const BuildOptions& opt,
+                                                      nlohmann::json& log) {
+  asr::Transcript t;
+  if (opt.words_from == "asr") {
+    t = asr::recognize(audio16k, opt.asr, false);
+  } else {
+    require(!c.transcript.empty(), (fs::path(dir) / "clips.jsonl").string() + ":" + std::to_string(c.line),
+            "--words-from align needs a \"transcript\" (a text file or the text)");
+    const fs::path file = fs::path(dir) / c.transcript;
+    std::error_code ec;
+    const std::string text = fs::is_regular_file(file, ec) ? asr::read_transcript(file.string()) : c.transcript;
+    t = asr::align(audio16k, asr::transcript_tokens(text), opt.asr, false);
+  }
+  for (const auto& w : t.warnings) std::fprintf(stderr, "warning: clip %s: %s\n", c.name.c_str(), w.c_str());
+  log[c.name] = t.info();
+  std::vector<WindowRecord::Word> out;
+  for (const Word& w : t.model_words()) out.push_back({w.word, w.start, w.end});
   return out;
 }
 
@@ -269,6 +300,11 @@ nlohmann::json build_dataset(const std::string& clips_dir, const std::string& ou
           "must be 'skeleton' or 'dataset'");
   require(opt.split_modulus > 0, "split", "modulus must be positive");
   const Resampler resampler = parse_resampler(opt.resampler, "--resampler");
+  require(opt.words_from == "file" || opt.words_from == "asr" || opt.words_from == "align", "--words-from",
+          "must be file, asr or align");
+  require(opt.words_from == "file" || opt.geometry.sample_rate == 16000, "--words-from",
+          "speech recognition needs the 16 kHz audio geometry");
+  nlohmann::json words_log = nlohmann::json::object();  // per clip, with --words-from asr|align
   const Skeleton* sk = nullptr;
 
   nlohmann::json report{{"clips", {{"total", int64_t(specs.size())}}},
@@ -326,15 +362,17 @@ nlohmann::json build_dataset(const std::string& clips_dir, const std::string& ou
       const double duration = double(raw.size(0)) / c.fps;
       auto kp = resample_pose_seq(raw, duration, g.fps);
       const int64_t K = kp.size(0);
-      const int64_t n_audio = int64_t(load_clip_audio((fs::path(clips_dir) / c.audio).string(), g.sample_rate,
-                                                      resampler, false).size());
+      const std::vector<float> audio = load_clip_audio((fs::path(clips_dir) / c.audio).string(), g.sample_rate,
+                                                       resampler, false);
+      const int64_t n_audio = int64_t(audio.size());
       const int64_t spec_len = 1 + n_audio / MelOptions{}.hop_length;
       const int64_t expected = spectrogram_length_from_motion_length(K, g.fps);
       if (std::abs(spec_len - expected) > opt.max_spec_mismatch) {
         count(report["rejected_clips"], "audio length mismatch");
         continue;
       }
-      auto words = clip_words(c, clips_dir);
+      auto words = opt.words_from == "file" ? clip_words(c, clips_dir)
+                                            : clip_words_from_audio(c, clips_dir, audio, opt, words_log);
       if (words.empty()) {
         count(report["rejected_clips"], "no words");
         continue;
@@ -437,7 +475,9 @@ nlohmann::json build_dataset(const std::string& clips_dir, const std::string& ou
       {"window", opt.window_filter.enabled ? nlohmann::json{"words >= 2", "missing joints", "pose", "spine angle", "motion"}
                                            : nlohmann::json{"words >= 2", "missing joints"}},
       {"not_applicable", {"people count", "back-facing", "sideways", "shoulder width", "still picture (pixels)"}}};
+  if (opt.words_from != "file") report["words_from"] = {{"mode", opt.words_from}, {"clips", words_log}};
   report["options"] = {{"normalize_with", opt.normalize_with},
+                       {"words_from", opt.words_from},
                        {"audio_float16", opt.audio_float16},
                        {"resampler", opt.resampler},
                        {"window_filter", {{"pose_diff_mean", opt.window_filter.pose_diff_mean},

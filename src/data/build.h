@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "asr/options.h"
 #include "data/filters.h"
 #include "data/store.h"
 
@@ -16,13 +17,16 @@ namespace ha2g::data {
 //   {"name": "talk7_003", "audio": "talk7_003.wav", "keypoints": "talk7_003.npy", "fps": 25,
 //    "words": "talk7_003.TextGrid", "video": "talk7", "speaker": "talk7"}
 // Paths are relative to the manifest's folder. "words" may also be an inline array [[word, start, end], …].
+// "transcript" (a text file of the folder, or the text itself) is what --words-from align aligns; with
+// --words-from asr|align "words" may be absent.
 // "video" defaults to the name, "speaker" to the video.
 struct ClipSpec {
-  std::string name, audio, keypoints, words_file, video, speaker;
+  std::string name, audio, keypoints, words_file, video, speaker, transcript;
   double fps = 0;
   bool inline_words = false;
   std::vector<WindowRecord::Word> words;  // when inline
   int64_t line = 0;                       // manifest line, for messages
+  bool has_words() const { return inline_words || !words_file.empty(); }
 };
 
 // Reads and validates `<dir>/clips.jsonl` (unique names, required fields, positive fps).
@@ -44,6 +48,10 @@ struct BuildOptions {
   int split_modulus = 10, val_remainder = 8, test_remainder = 9;  // clip index within its video
   bool overwrite = false;
   bool progress = true;
+  // Where window words come from: "file" (the manifest's words, published), "asr" (recognized from the
+  // audio: the HA2G-ASR setting), "align" (the clip's transcript aligned to the audio).
+  std::string words_from = "file";
+  asr::AsrOptions asr;
   int64_t map_size_bytes = int64_t(1) << 36;
 };
 
