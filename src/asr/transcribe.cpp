@@ -386,6 +386,8 @@ Transcript align(const std::vector<float>& x, const std::vector<std::string>& to
   tr.words.resize(n);
   for (size_t i = 0; i < n; ++i) tr.words[i].word = tokens[i];
 
+  const int64_t total = int64_t(x.size());
+  const std::vector<Span> speech = speech_chunks(x.data(), total, kRate, o);
   // 1. What the recognizer hears, and where it agrees with the transcript.
   const Transcript heard = recognized ? *recognized : recognize(x, o, progress);
   std::vector<std::string> ref, hyp;
@@ -394,9 +396,10 @@ Transcript align(const std::vector<float>& x, const std::vector<std::string>& to
   const WordErrors agree = word_errors(ref, hyp);
   tr.heard = double(agree.matches.size()) / double(n);
 
-  // 2. Pronunciations (dictionary, then espeak-ng) under unique labels "_w<index>".
-  const int64_t total = int64_t(x.size());
-  std::vector<Piece> pieces = cut_pieces(heard.words, agree, n, total, o);
+  // 2. Pronunciations (dictionary, then espeak-ng) under unique labels "_w<index>". Without any speech
+  // there is nothing to align to (a grammar forced through silence places words anywhere).
+  std::vector<Piece> pieces;
+  if (!speech.empty()) pieces = cut_pieces(heard.words, agree, n, total, o);
   std::vector<std::vector<std::string>> prons(n);
   int64_t n_unpronounceable = 0;
   {
@@ -443,8 +446,13 @@ Transcript align(const std::vector<float>& x, const std::vector<std::string>& to
             if (g.filler || g.word.compare(0, 2, "_w") != 0) continue;
             const size_t k = size_t(std::strtoull(g.word.c_str() + 2, nullptr, 10));
             if (k < p.first || k >= p.last) continue;
-            tr.words[k].start = off + g.start_frame * kFrame;
-            tr.words[k].end = off + (g.end_frame + 1) * kFrame;
+            const double a = off + g.start_frame * kFrame, b = off + (g.end_frame + 1) * kFrame;
+            // A word put where there is no sound at all is not placed (the early-ending grammar can do that).
+            bool in_speech = false;
+            for (const Span& sp : speech) in_speech |= a * kRate < double(sp.end) && b * kRate > double(sp.begin);
+            if (!in_speech) continue;
+            tr.words[k].start = a;
+            tr.words[k].end = b;
             placed[k] = 1;
           }
         }
@@ -470,7 +478,6 @@ Transcript align(const std::vector<float>& x, const std::vector<std::string>& to
   int64_t n_placed = 0;
   for (char p : placed) n_placed += p;
   tr.n_interpolated = int64_t(n) - n_placed;
-  const std::vector<Span> speech = speech_chunks(x.data(), total, kRate, o);
   const double s0 = speech.empty() ? 0.0 : double(speech.front().begin) / kRate;
   const double s1 = speech.empty() ? tr.audio_seconds : double(speech.back().end) / kRate;
   interpolate(tr.words, placed, s0, s1);
