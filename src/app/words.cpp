@@ -11,7 +11,8 @@ nlohmann::json ResolvedWords::info() const {
   nlohmann::json j{{"source", source}, {"n_words", words.size()}, {"warnings", warnings}};
   if (!file.empty()) j["file"] = file;
   if (source == "aligned" || source == "asr") {
-    for (const auto& [k, v] : transcript.info().items())
+    const nlohmann::json t = transcript.info();  // iterated below: must outlive the loop
+    for (const auto& [k, v] : t.items())
       if (k != "source" && k != "warnings" && k != "n_words") j[k] = v;
   }
   return j;
