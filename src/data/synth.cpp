@@ -289,7 +289,7 @@ SynthReport synth_corpus(const std::string& dir, const SynthOptions& opt) {
   if (fs::exists(dir, ec) && !fs::is_empty(dir, ec)) {
     require(opt.overwrite, dir, "output folder is not empty (use --overwrite)");
     require(fs::exists(fs::path(dir) / "clips.jsonl"), dir, "refusing to overwrite a folder that is not a synthetic corpus");
-    fs::remove_all(dir, ec);
+    remove_tree(dir);  // never follows a symlink planted inside
   }
   ensure_dir(dir);
   constexpr int kRate = 16000;
