@@ -157,7 +157,8 @@ std::optional<Dt> numpy_dtype(std::string d, char* order) {
 
 class Machine {
  public:
-  Machine(std::string_view data, const Options& o) : d_(data), o_(o), L_(o.limits) {}
+  Machine(std::string_view data, const Options& o)
+      : d_(data), o_(o), L_(o.limits), budget_(o.limits.max_bytes ? o.limits.max_bytes : (uint64_t(256) << 20) + 4 * uint64_t(data.size())) {}
 
   Tree run() {
     while (true) {
@@ -182,6 +183,11 @@ class Machine {
   std::vector<size_t> marks_;
   std::unordered_map<uint64_t, Value*> memo_;
   std::unordered_map<std::string, Value*> storages_;
+  uint64_t budget_;  // bytes of work left (Limits::max_bytes)
+  // Hash-consing of dictionary keys: equal keys get equal ids, so a tuple's signature is the ids of its
+  // items — linear in its length however deeply memoised tuples share subtrees.
+  std::unordered_map<const Value*, uint64_t> key_ids_;
+  std::unordered_map<std::string, uint64_t> key_intern_;
 
   [[noreturn]] void err(const std::string& what) const {
     fail(o_.source, "pickle offset " + std::to_string(op_pos_) + ": " + what);
@@ -189,8 +195,18 @@ class Machine {
 
   Value* make(Type t) {
     if (tree_.size() >= L_.max_values) err("more than " + std::to_string(L_.max_values) + " values");
+    spend(sizeof(Value) + 16);
     return tree_.make(t);
   }
+
+  // Charges `n` bytes of work; Error once the budget of the whole unpickle is spent.
+  void spend(uint64_t n) {
+    if (n > budget_)
+      err("unpacking needs more memory/work than the budget of " + std::to_string(L_.max_bytes ? L_.max_bytes : budget_total()) +
+          " bytes allows (values reused from the memo too often?)");
+    budget_ -= n;
+  }
+  uint64_t budget_total() const { return (uint64_t(256) << 20) + 4 * uint64_t(d_.size()); }
 
   // --- input ---
   const char* take(uint64_t n) {
@@ -247,19 +263,33 @@ class Machine {
     return x;
   }
   Value* make_str(Type t, std::string_view s) {
+    spend(s.size());
     Value* x = make(t);
     x->s = std::string(s);
     return x;
   }
   Value* make_tuple(std::vector<Value*> items) {
     check_container(items.size());
+    spend(8 * items.size());
     Value* x = make(Type::Tuple);
     x->items = std::move(items);
     return x;
   }
 
+  // Id of a hashable value: equal (Python ==) keys get the same id.
+  uint64_t key_id(const Value* k, size_t depth) {
+    auto it = key_ids_.find(k);
+    if (it != key_ids_.end()) return it->second;
+    std::string sig = key_sig(k, depth);
+    spend(sig.size() + 64);
+    auto [in, fresh] = key_intern_.emplace(std::move(sig), key_intern_.size());
+    (void)fresh;
+    key_ids_.emplace(k, in->second);
+    return in->second;
+  }
+
   // Python's hash-equality of keys, as a string; Error for unhashable keys (list, dict, set).
-  std::string key_sig(const Value* k, size_t depth = 0) const {
+  std::string key_sig(const Value* k, size_t depth = 0) {
     if (depth > L_.max_depth) err("dictionary key nested too deeply");
     switch (k->type) {
       case Type::Str: return "s:" + k->s;
@@ -275,7 +305,7 @@ class Machine {
       }
       case Type::Tuple: {
         std::string s = "t(";
-        for (const Value* e : k->items) s += key_sig(e, depth + 1) + ",";
+        for (const Value* e : k->items) s += std::to_string(key_id(e, depth + 1)) + ",";
         return s + ")";
       }
       case Type::Global: return "g:" + k->s;
@@ -294,6 +324,7 @@ class Machine {
   void dict_set(Value* d, Value* k, Value* v) {
     if (!d->index) d->index = std::make_unique<std::unordered_map<std::string, size_t>>();
     std::string sig = key_sig(k);
+    spend(sig.size() + 64);
     auto it = d->index->find(sig);
     if (it != d->index->end()) {
       d->entries[it->second].second = v;
@@ -380,6 +411,23 @@ class Machine {
     return out;
   }
 
+  // Element count of `shape`; Error for a negative size or when the product of the non-zero sizes exceeds
+  // max_elements (so also for [0, 2^62, 2^62]).
+  int64_t checked_numel(const std::vector<int64_t>& shape, const char* what) {
+    int64_t nonzero = 1;
+    bool empty = false;
+    for (int64_t d : shape) {
+      if (d < 0) err(std::string("negative ") + what + " dimension");
+      if (d == 0) {
+        empty = true;
+        continue;
+      }
+      if (nonzero > L_.max_elements / d) err(std::string(what) + " too large (" + shape_str(shape) + ")");
+      nonzero *= d;
+    }
+    return empty ? 0 : nonzero;
+  }
+
   Value* rebuild_tensor(const std::vector<Value*>& a) {
     if (a[0]->type != Type::Storage) err("_rebuild_tensor_v2 without a storage");
     const Value* st = a[0];
@@ -390,15 +438,12 @@ class Machine {
     const int64_t n = st->tensor.numel();
     if (offset < 0 || offset > n) err("tensor offset " + std::to_string(offset) + " outside its storage of " + std::to_string(n));
     // Highest element index the view touches, computed without overflow.
-    int64_t numel = 1;
+    // The product of the non-zero sizes is bounded too: a zero-size dimension must not switch off the
+    // check of the others (LibTorch multiplies them all when it computes strides).
+    const int64_t numel = checked_numel(size, "tensor");
     __int128 last = offset;
     for (size_t k = 0; k < size.size(); ++k) {
-      if (size[k] < 0 || stride[k] < 0) err("negative tensor size or stride");
-      if (size[k] == 0) numel = 0;
-      else if (numel != 0) {
-        if (numel > L_.max_elements / size[k]) err("tensor too large");
-        numel *= size[k];
-      }
+      if (stride[k] < 0) err("negative tensor stride");
       last += __int128(size[k] > 0 ? size[k] - 1 : 0) * stride[k];
     }
     if (numel > 0 && last >= n)
@@ -428,15 +473,11 @@ class Machine {
     const bool fortran = it[o + 2]->type == Type::Bool && it[o + 2]->b;
     const Value* data = it[o + 3];
     if (data->type != Type::Bytes && data->type != Type::Str) err("numpy array data is not bytes (object arrays are not supported)");
-    int64_t numel = 1;
-    for (int64_t s : shape) {
-      if (s < 0) err("negative numpy array dimension");
-      if (s != 0 && numel > L_.max_elements / s) err("numpy array too large");
-      numel *= s;
-    }
+    const int64_t numel = checked_numel(shape, "numpy array");
     if (uint64_t(numel) * t->size != data->s.size())
       err("numpy array of shape " + shape_str(shape) + " needs " + std::to_string(uint64_t(numel) * t->size) + " bytes, data has " +
           std::to_string(data->s.size()));
+    spend(data->s.size());
     std::vector<int64_t> phys = shape;
     if (fortran) std::reverse(phys.begin(), phys.end());
     torch::Tensor x = torch::empty(phys, torch::TensorOptions().dtype(t->type));
@@ -457,6 +498,7 @@ class Machine {
 
   // latin-1 bytes from the str produced by _codecs.encode(str, 'latin1'): UTF-8 code points ≤ U+00FF.
   std::string latin1(const std::string& s) {
+    spend(s.size());
     std::string out;
     out.reserve(s.size());
     for (size_t k = 0; k < s.size();) {
@@ -615,7 +657,10 @@ class Machine {
 
   void memo_put(uint64_t k) {
     if (stack_.empty()) err("PUT with an empty stack");
-    if (memo_.size() >= L_.max_memo && !memo_.count(k)) err("memo larger than " + std::to_string(L_.max_memo));
+    if (!memo_.count(k)) {
+      if (memo_.size() >= L_.max_memo) err("memo larger than " + std::to_string(L_.max_memo));
+      spend(48);
+    }
     memo_[k] = stack_.back();
   }
   Value* memo_get(uint64_t k) {
@@ -735,6 +780,7 @@ class Machine {
       case 'l': {
         auto items = pop_mark();
         check_container(items.size());
+        spend(8 * items.size());
         Value* l = make(Type::List);
         l->items = std::move(items);
         push(l);
@@ -745,6 +791,7 @@ class Machine {
         Value* l = top();
         if (l->type != Type::List) err("APPEND to " + what_is(*l));
         check_container(l->items.size() + 1);
+        spend(8);
         l->items.push_back(v);
         return;
       }
@@ -753,6 +800,7 @@ class Machine {
         Value* l = top();
         if (l->type != Type::List) err("APPENDS to " + what_is(*l));
         check_container(l->items.size() + items.size());
+        spend(8 * items.size());
         l->items.insert(l->items.end(), items.begin(), items.end());
         return;
       }
@@ -787,12 +835,14 @@ class Machine {
         Value* s = top();
         if (s->type != Type::Set) err("ADDITEMS on " + what_is(*s));
         check_container(s->items.size() + items.size());
+        spend(8 * items.size());
         s->items.insert(s->items.end(), items.begin(), items.end());
         return;
       }
       case 0x91: {
         auto items = pop_mark();
         check_container(items.size());
+        spend(8 * items.size());
         Value* s = make(Type::Set);
         s->items = std::move(items);
         push(s);
@@ -877,8 +927,19 @@ class Machine {
   }
 };
 
-nlohmann::json to_json_rec(const Value& v, size_t depth, size_t max_depth) {
+struct JsonBudget {
+  uint64_t left, total;
+  void spend(uint64_t n) {
+    if (n > left)
+      fail("pickle", "value expands to more than " + std::to_string(total) +
+                         " bytes of JSON (a shared value is repeated at every use)");
+    left -= n;
+  }
+};
+
+nlohmann::json to_json_rec(const Value& v, size_t depth, size_t max_depth, JsonBudget& bud) {
   if (depth > max_depth) fail("pickle", "value nested deeper than " + std::to_string(max_depth));
+  bud.spend(16 + v.s.size());
   switch (v.type) {
     case Type::None: return nullptr;
     case Type::Bool: return v.b;
@@ -890,7 +951,7 @@ nlohmann::json to_json_rec(const Value& v, size_t depth, size_t max_depth) {
     case Type::List:
     case Type::Set: {
       auto a = nlohmann::json::array();
-      for (const Value* e : v.items) a.push_back(to_json_rec(*e, depth + 1, max_depth));
+      for (const Value* e : v.items) a.push_back(to_json_rec(*e, depth + 1, max_depth, bud));
       return a;
     }
     case Type::Dict:
@@ -902,7 +963,8 @@ nlohmann::json to_json_rec(const Value& v, size_t depth, size_t max_depth) {
         else if (k->type == Type::Int) key = std::to_string(k->i);
         else if (k->type == Type::Bool) key = k->b ? "True" : "False";
         else key = std::string("<") + type_name(k->type) + ">";
-        o[key] = to_json_rec(*e, depth + 1, max_depth);
+        bud.spend(key.size());
+        o[key] = to_json_rec(*e, depth + 1, max_depth, bud);
       }
       return o;
     }
@@ -924,7 +986,10 @@ Tree unpickle(std::string_view data, const Options& opts) {
   return m.run();
 }
 
-nlohmann::json to_json(const Value& v, size_t max_depth) { return to_json_rec(v, 0, max_depth); }
+nlohmann::json to_json(const Value& v, size_t max_depth, uint64_t max_bytes) {
+  JsonBudget bud{max_bytes, max_bytes};
+  return to_json_rec(v, 0, max_depth, bud);
+}
 
 std::string describe(const Value& v) {
   switch (v.type) {
@@ -1014,9 +1079,11 @@ TorchCheckpoint load_torch_checkpoint(const ZipReader& zip, const TorchLoadOptio
                     std::to_string(bytes) + " bytes) but " + name + " has " + std::to_string(e->size) + " bytes");
     storages[rq.key] = {rq.dtype, rq.numel, rq.location};
     if (!load) return torch::empty({rq.numel}, torch::TensorOptions().dtype(rq.dtype).device(torch::kMeta));
-    torch::Tensor t = torch::empty({rq.numel}, torch::TensorOptions().dtype(rq.dtype));
-    zip.read_into(*e, t.data_ptr(), bytes);
-    return t;
+    // The bytes are read first (memory grows as a deflated entry really inflates) and the tensor then
+    // takes the buffer over: nothing is allocated at a declared size before its data has arrived.
+    auto* buf = new std::string(zip.read(*e, bytes));
+    return torch::from_blob(
+        buf->data(), {rq.numel}, [buf](void*) { delete buf; }, torch::TensorOptions().dtype(rq.dtype));
   };
   ck.tree = unpickle(data, po);
   return ck;

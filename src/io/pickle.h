@@ -78,6 +78,10 @@ struct Limits {
   size_t max_depth = 200;                   // nesting accepted by the consumers (json, describe, hashing)
   int max_dims = 32;                        // tensor/array dimensions
   int64_t max_elements = int64_t(1) << 34;  // elements of one array
+  // Work budget of one unpickle, in bytes: every value built, container slot, string, dictionary-key
+  // signature and array copied is charged, so memoised values reused again and again cannot turn a small
+  // file into gigabytes or hours. 0 = 256 MiB + 4 × the pickle's size (a real checkpoint pickle needs < 3×).
+  uint64_t max_bytes = 0;
 };
 
 // A storage the pickle refers to through a persistent id ('storage', torch.XStorage, key, location, numel).
@@ -116,7 +120,9 @@ Tree unpickle(std::string_view data, const Options& opts);
 
 // JSON view of a value (for configs and vocabularies): dicts with string/int keys → objects, tuples/lists/sets
 // → arrays, Object → object of attributes, tensors → {"tensor": dtype, "shape": [...]}, bytes → {"bytes": n}.
-nlohmann::json to_json(const Value& v, size_t max_depth = 200);
+// A value shared n times is written n times, so the output is bounded: Error beyond `max_bytes` of JSON
+// (strings plus 16 bytes per value).
+nlohmann::json to_json(const Value& v, size_t max_depth = 200, uint64_t max_bytes = uint64_t(16) << 20);
 // One-line summary (type, length / shape) for listings.
 std::string describe(const Value& v);
 
