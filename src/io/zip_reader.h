@@ -1,4 +1,6 @@
 // Read-only ZIP archive access through libzip, with strict limits: the container of PyTorch checkpoints.
+// Besides libzip's own consistency checks, the central directory is walked here: every entry's local header
+// must match it, and the entries' data must not overlap and must appear in central-directory order.
 #pragma once
 #include <cstdint>
 #include <memory>
@@ -22,6 +24,12 @@ struct ZipLimits {
   // A compressed entry may not claim more than this many uncompressed bytes per compressed byte (deflate's
   // own maximum is about 1032), so a tiny archive cannot make us allocate gigabytes.
   uint64_t max_ratio = 1100;
+  // All entries together may not declare more than max(total_floor, total_ratio × archive size) bytes,
+  // and never more than max_total_bytes: a deflate bomb (or many entries over the same data) cannot
+  // promise more than a bounded multiple of what the file holds.
+  uint64_t total_ratio = 64;
+  uint64_t total_floor = uint64_t(1) << 30;
+  uint64_t max_total_bytes = uint64_t(16) << 30;
 };
 
 class ZipReader {
@@ -39,7 +47,8 @@ class ZipReader {
   // The entry called `name` or nullptr.
   const ZipEntry* find(const std::string& name) const;
   // Whole entry; Error when it is larger than `max_bytes`, its data is truncated/corrupt (CRC), encrypted or
-  // compressed with an unsupported method.
+  // compressed with an unsupported method. Memory grows as the data arrives (never the declared size up
+  // front), so a lying header costs at most what the entry really inflates to.
   std::string read(const ZipEntry& e, uint64_t max_bytes = uint64_t(1) << 32) const;
   std::string read(const std::string& name, uint64_t max_bytes = uint64_t(1) << 32) const;
   // Reads exactly e.size bytes into `dst` (which holds `capacity` bytes; Error if too small).
