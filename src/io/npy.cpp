@@ -70,7 +70,8 @@ torch::Tensor parse_npy(std::string_view b, const std::string& src) {
   if (!nt) fail(src, "unsupported npy dtype '" + descr + "' (need little-endian float/int/bool)");
   if (shape_s.size() < 2 || shape_s.front() != '(' || shape_s.back() != ')') fail(src, "bad npy shape");
   std::vector<int64_t> shape;
-  uint64_t numel = 1;
+  uint64_t nonzero = 1;
+  bool empty = false;
   std::string inner = shape_s.substr(1, shape_s.size() - 2);
   size_t p = 0;
   while (p < inner.size()) {
@@ -80,12 +81,18 @@ torch::Tensor parse_npy(std::string_view b, const std::string& src) {
     while (e < inner.size() && inner[e] >= '0' && inner[e] <= '9') ++e;
     if (e == p || e - p > 15) fail(src, "bad npy shape '" + shape_s + "'");
     uint64_t d = std::stoull(inner.substr(p, e - p));
-    if (d != 0 && numel > (uint64_t(1) << 40) / d) fail(src, "npy array too large");
-    numel *= d;
+    // Bounded even after a 0 dimension: LibTorch multiplies the others when computing strides.
+    if (d != 0) {
+      if (nonzero > (uint64_t(1) << 40) / d) fail(src, "npy array too large (shape " + shape_s + ")");
+      nonzero *= d;
+    } else {
+      empty = true;
+    }
     shape.push_back(int64_t(d));
     p = e;
     if (shape.size() > 16) fail(src, "too many npy dims");
   }
+  const uint64_t numel = empty ? 0 : nonzero;
   size_t off = hstart + hlen;
   if (uint64_t(b.size() - off) < numel * nt->size)
     fail(src, "truncated npy data: need " + std::to_string(numel * nt->size) + " bytes, have " + std::to_string(b.size() - off));

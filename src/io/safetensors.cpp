@@ -14,6 +14,7 @@ namespace ha2g {
 namespace {
 
 constexpr uint64_t kMaxHeader = 100ull << 20;  // 100 MiB of JSON is far beyond any real model
+constexpr uint64_t kMaxElements = uint64_t(1) << 40;  // per tensor (4 TiB of float32)
 
 struct DtypeInfo {
   const char* name;
@@ -39,7 +40,59 @@ uint64_t read_u64le(const char* p) {
   return v;
 }
 
+// A fast non-cryptographic 64-bit hash (four multiply-rotate lanes over 8-byte words) for detecting damage.
+struct Digest {
+  uint64_t v[4] = {0x243F6A8885A308D3ull, 0x13198A2E03707344ull, 0xA4093822299F31D0ull, 0x082EFA98EC4E6C89ull};
+  uint64_t total = 0;
+  static uint64_t rotl(uint64_t x, int r) { return (x << r) | (x >> (64 - r)); }
+  static uint64_t round(uint64_t acc, uint64_t w) { return rotl(acc ^ (w * 0x9E3779B185EBCA87ull), 31) * 0xC2B2AE3D27D4EB4Full; }
+  void bytes(const void* p0, size_t n) {
+    const unsigned char* p = static_cast<const unsigned char*>(p0);
+    total += n;
+    size_t i = 0;
+    for (; i + 32 <= n; i += 32)
+      for (int l = 0; l < 4; ++l) {
+        uint64_t w;
+        std::memcpy(&w, p + i + 8 * l, 8);
+        v[l] = round(v[l], w);
+      }
+    uint64_t tail = 0x80;
+    for (; i < n; ++i) tail = round(tail, p[i]);
+    v[0] = round(v[0], tail);
+  }
+  void str(const std::string& s) {
+    const uint64_t n = s.size();
+    bytes(&n, 8);
+    bytes(s.data(), s.size());
+  }
+  std::string hex() const {
+    uint64_t h = total * 0x165667B19E3779F9ull;
+    for (uint64_t x : v) h = round(h ^ x, x) + 0x27D4EB2F165667C5ull;
+    char b[17];
+    std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
+    return b;
+  }
+};
+
 }  // namespace
+
+std::string tensor_digest(const std::map<std::string, torch::Tensor>& tensors,
+                          const std::map<std::string, std::string>& metadata) {
+  Digest d;
+  for (const auto& [k, v] : metadata)
+    if (k != kDigestKey) {
+      d.str(k);
+      d.str(v);
+    }
+  for (const auto& [name, t] : tensors) {
+    d.str(name);
+    d.str(safetensors_dtype_name(t.scalar_type()));
+    for (int64_t x : t.sizes()) d.bytes(&x, 8);
+    require(t.device().is_cpu() && t.is_contiguous(), name, "digest of a tensor that is not CPU-contiguous");
+    d.bytes(t.data_ptr(), size_t(t.numel()) * t.element_size());
+  }
+  return d.hex();
+}
 
 const torch::Tensor& TensorFile::at(const std::string& name) const {
   auto it = tensors.find(name);
@@ -101,15 +154,22 @@ TensorFile parse_safetensors(std::string_view bytes, const std::string& source) 
     const auto& sh = v["shape"];
     if (!sh.is_array() || sh.size() > 16) fail(source, where + ": shape must be an array of at most 16 dims");
     std::vector<int64_t> shape;
-    uint64_t numel = 1;
+    // The product of the non-zero dimensions is bounded even when another dimension is 0: LibTorch
+    // multiplies them when it computes strides, with no overflow check.
+    uint64_t nonzero = 1;
+    bool empty = false;
     for (const auto& d : sh) {
       if (!d.is_number_unsigned()) fail(source, where + ": shape entries must be non-negative integers");
       uint64_t x = d.get<uint64_t>();
-      if (x > uint64_t(std::numeric_limits<int64_t>::max())) fail(source, where + ": dimension too large");
-      if (x != 0 && numel > std::numeric_limits<uint64_t>::max() / x) fail(source, where + ": element count overflows");
-      numel *= x;
+      if (x == 0) {
+        empty = true;
+      } else {
+        if (x > kMaxElements || nonzero > kMaxElements / x) fail(source, where + ": shape " + sh.dump() + " is too large");
+        nonzero *= x;
+      }
       shape.push_back(int64_t(x));
     }
+    const uint64_t numel = empty ? 0 : nonzero;
     const auto& off = v["data_offsets"];
     if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() || !off[1].is_number_unsigned())
       fail(source, where + ": data_offsets must be two non-negative integers");
@@ -117,7 +177,7 @@ TensorFile parse_safetensors(std::string_view bytes, const std::string& source) 
     if (b > e || e > data_size)
       fail(source, where + ": data_offsets [" + std::to_string(b) + ", " + std::to_string(e) +
                        "] outside the data section of " + std::to_string(data_size) + " bytes");
-    if (numel > std::numeric_limits<uint64_t>::max() / dt->size || numel * dt->size != e - b)
+    if (numel * dt->size != e - b)
       fail(source, where + ": " + std::to_string(e - b) + " bytes do not match dtype " + dt->name + " and shape " +
                        shape_str(shape));
     spans.push_back({b, e, name});
@@ -125,17 +185,25 @@ TensorFile parse_safetensors(std::string_view bytes, const std::string& source) 
     if (e > b) std::memcpy(t.data_ptr(), data + b, e - b);
     tf.tensors.emplace(name, std::move(t));
   }
+  // Every non-empty span against the furthest end seen so far (not only its neighbour: an empty span
+  // between two overlapping ones must not hide the overlap).
   std::sort(spans.begin(), spans.end(), [](const Span& x, const Span& y) { return x.b < y.b; });
-  for (size_t i = 1; i < spans.size(); ++i)
-    if (spans[i].b < spans[i - 1].e && spans[i].e > spans[i].b)
-      fail(source, "tensors '" + spans[i - 1].name + "' and '" + spans[i].name + "' overlap");
+  const Span* furthest = nullptr;
+  for (const Span& sp : spans) {
+    if (sp.e == sp.b) continue;
+    if (furthest && sp.b < furthest->e) fail(source, "tensors '" + furthest->name + "' and '" + sp.name + "' overlap");
+    if (!furthest || sp.e > furthest->e) furthest = &sp;
+  }
+  if (auto it = tf.metadata.find(kDigestKey); it != tf.metadata.end() && tensor_digest(tf.tensors, tf.metadata) != it->second)
+    fail(source, "content digest mismatch: the file is damaged (its tensors are not the ones that were saved)");
   return tf;
 }
 
 TensorFile load_safetensors(const std::string& path) { return parse_safetensors(read_file(path), path); }
 
 std::string serialize_safetensors(const std::map<std::string, torch::Tensor>& tensors,
-                                  const std::map<std::string, std::string>& metadata) {
+                                  const std::map<std::string, std::string>& metadata0, bool digest) {
+  std::map<std::string, std::string> metadata = metadata0;
   nlohmann::json header = nlohmann::json::object();
   std::vector<torch::Tensor> cpu;
   uint64_t offset = 0;
@@ -148,6 +216,12 @@ std::string serialize_safetensors(const std::map<std::string, torch::Tensor>& te
                     {"data_offsets", {offset, offset + nbytes}}};
     offset += nbytes;
     cpu.push_back(t);
+  }
+  if (digest) {
+    std::map<std::string, torch::Tensor> by_name;
+    size_t i = 0;
+    for (const auto& [name, t0] : tensors) by_name[name] = cpu[i++];
+    metadata[kDigestKey] = tensor_digest(by_name, metadata);
   }
   if (!metadata.empty()) header["__metadata__"] = metadata;
   std::string h = header.dump();
@@ -162,8 +236,8 @@ std::string serialize_safetensors(const std::map<std::string, torch::Tensor>& te
 }
 
 void save_safetensors(const std::string& path, const std::map<std::string, torch::Tensor>& tensors,
-                      const std::map<std::string, std::string>& metadata) {
-  write_bytes_atomic(path, serialize_safetensors(tensors, metadata));
+                      const std::map<std::string, std::string>& metadata, bool digest) {
+  write_bytes_atomic(path, serialize_safetensors(tensors, metadata, digest));
 }
 
 }  // namespace ha2g
