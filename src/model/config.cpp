@@ -1,6 +1,7 @@
 // ModelConfig: YAML / JSON / text forms, all driven by the one field list of config.h.
 #include "model/config.h"
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -163,6 +164,49 @@ void apply_yaml_map(C& cfg, const YAML::Node& root, const std::string& source, c
   }
 }
 
+// yaml-cpp turns an alias into a shared node — even one that contains itself (`&a [*a]`, endless recursion
+// when read) — and aliases of aliases expand exponentially ("billion laughs"). Configs have no use for
+// either, so the parser's event stream is checked first: no alias, nesting at most kMaxYamlDepth.
+constexpr int kMaxYamlDepth = 16;
+
+class YamlGuard : public YAML::EventHandler {
+ public:
+  explicit YamlGuard(std::string source) : source_(std::move(source)) {}
+  void OnDocumentStart(const YAML::Mark&) override {}
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark& m, YAML::anchor_t) override {
+    fail(source_, "line " + std::to_string(m.line + 1) + ": YAML aliases (*name) are not allowed in configs");
+  }
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark& m, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override { open(m); }
+  void OnSequenceEnd() override { --depth_; }
+  void OnMapStart(const YAML::Mark& m, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override { open(m); }
+  void OnMapEnd() override { --depth_; }
+
+ private:
+  void open(const YAML::Mark& m) {
+    if (++depth_ > kMaxYamlDepth)
+      fail(source_, "line " + std::to_string(m.line + 1) + ": nested deeper than " + std::to_string(kMaxYamlDepth) + " levels");
+  }
+  std::string source_;
+  int depth_ = 0;
+};
+
+// Error naming `source` for an alias, deep nesting or a syntax error; only then is the text loaded.
+YAML::Node load_yaml_guarded(const std::string& text, const std::string& source) {
+  try {
+    std::istringstream in(text);
+    YAML::Parser parser(in);
+    YamlGuard guard(source);
+    while (parser.HandleNextDocument(guard)) {
+    }
+    return YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    fail(source, std::string("YAML syntax error: ") + e.what());
+  }
+}
+
 template <class T>
 nlohmann::json json_value(const T& v) {
   if constexpr (std::is_enum_v<T>) return enum_name(v);
@@ -178,12 +222,7 @@ std::string value_text(const T& v) {
 
 template <class C>
 C parse_config_yaml(const std::string& yaml_text, const std::string& source) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    fail(source, std::string("YAML syntax error: ") + e.what());
-  }
+  YAML::Node root = load_yaml_guarded(yaml_text, source);
   C cfg;
   if (!root.IsNull()) {
     if (!root.IsMap()) fail(source, "a config file must be a YAML map of key: value");
@@ -204,12 +243,7 @@ void apply_config_override(C& cfg, const std::string& key_eq_value, const std::s
   if (eq == std::string::npos || eq == 0) fail(source, "expected key=value, got '" + key_eq_value + "'");
   std::string key = key_eq_value.substr(0, eq);
   std::string value = key_eq_value.substr(eq + 1);
-  YAML::Node n;
-  try {
-    n = YAML::Load(value);
-  } catch (const YAML::Exception& e) {
-    fail(source, "key '" + key + "': cannot parse value '" + value + "'");
-  }
+  YAML::Node n = load_yaml_guarded(value, source + " (key '" + key + "')");
   bool ok = with_field(cfg, key, [&](auto& field) { set_from_yaml(field, n, key, source); });
   if (!ok) fail(source, "unknown key '" + key + "'");
   validate_config(cfg, source);
