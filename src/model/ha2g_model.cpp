@@ -3,6 +3,7 @@
 
 #include "common/error.h"
 #include "model/ha2g_model.h"
+#include "model/model_size.h"
 #include "skeleton/skeleton.h"
 
 namespace ha2g {
@@ -32,6 +33,7 @@ ModelConfig resolved(ModelConfig cfg) {
 HA2GModelImpl::HA2GModelImpl(const ModelConfig& config) : cfg_(resolved(config)) {
   const ModelConfig& cfg = cfg_;
   validate_config(cfg, "model config");
+  check_model_size(cfg, "model config");  // before a single tensor is allocated
   require(cfg.n_words >= 1, "model config", "n_words (word vocabulary size) must be set (> 0) to build a model");
   const bool need_speakers = cfg.z_type == ZType::kSpeaker || cfg.identity == IdentityInput::kSpeaker;
   require(!need_speakers || cfg.n_speakers >= 1, "model config",
