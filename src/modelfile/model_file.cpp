@@ -6,6 +6,8 @@
 
 #include "common/error.h"
 #include "io/safetensors.h"
+#include "model/model_size.h"
+#include "modelfile/model_meta.h"
 #include "model/weights.h"
 #include "skeleton/skeleton.h"
 
@@ -15,41 +17,6 @@
 
 namespace ha2g {
 namespace {
-
-nlohmann::json parse_meta_json(const TensorFile& tf, const std::string& key, const std::string& path, bool required) {
-  if (!tf.metadata.count(key)) {
-    if (required) fail(path, "metadata key '" + key + "' is missing");
-    return nullptr;
-  }
-  try {
-    return nlohmann::json::parse(tf.metadata.at(key));
-  } catch (const nlohmann::json::exception& e) {
-    fail(path, "metadata '" + key + "' is not valid JSON");
-  }
-}
-
-std::vector<std::string> string_list(const nlohmann::json& j, const std::string& key, const std::string& path) {
-  std::vector<std::string> v;
-  if (j.is_null()) return v;
-  if (!j.is_array()) fail(path, "metadata '" + key + "' must be a list of strings");
-  v.reserve(j.size());
-  for (const auto& e : j) {
-    if (!e.is_string()) fail(path, "metadata '" + key + "' must be a list of strings");
-    v.push_back(e.get<std::string>());
-  }
-  return v;
-}
-
-std::vector<double> number_list(const nlohmann::json& j, const std::string& key, const std::string& path) {
-  std::vector<double> v;
-  if (j.is_null()) return v;
-  if (!j.is_array()) fail(path, "metadata '" + key + "' must be a list of numbers");
-  for (const auto& e : j) {
-    if (!e.is_number()) fail(path, "metadata '" + key + "' must be a list of numbers");
-    v.push_back(e.get<double>());
-  }
-  return v;
-}
 
 bool same_as_table(const std::vector<double>& v, const std::vector<double>& table) {
   if (v.size() != table.size()) return false;
@@ -66,23 +33,6 @@ std::map<std::string, torch::Tensor> for_storage(const StateDict& sd, bool f16) 
     out[k] = t.contiguous();
   }
   return out;
-}
-
-void check_format(const TensorFile& tf, const std::string& path, const char* format) {
-  const std::string f = tf.meta("format");
-  require(f == format, path,
-          f.empty() ? std::string("not a ") + format + " file (no 'format' metadata)"
-                    : "not a " + std::string(format) + " file (format '" + f + "')");
-  const std::string ver = tf.meta("version");
-  int v = 0;
-  try {
-    v = std::stoi(ver);
-  } catch (...) {
-    fail(path, "bad 'version' metadata '" + ver + "'");
-  }
-  require(v >= 1 && v <= kModelFileVersion, path,
-          "file format version " + ver + " is not supported by this build (supports 1.." +
-              std::to_string(kModelFileVersion) + ")");
 }
 
 }  // namespace
@@ -114,34 +64,20 @@ void save_model_file(const std::string& path, HA2GModel& model, const ModelFileI
   meta["training"] = info.training.dump();
   meta["dtype"] = opt.float16 ? "F16" : "F32";
   meta["has_discriminator"] = opt.include_discriminator ? "true" : "false";
-  save_safetensors(path, for_storage(sd, opt.float16), meta);
+  save_safetensors(path, for_storage(sd, opt.float16), meta, /*digest=*/true);
 }
 
 static LoadedModel load_model_impl(const std::string& path, torch::Device device, bool build) {
   TensorFile tf = load_safetensors(path);
-  check_format(tf, path, kModelFileFormat);
   LoadedModel r;
-  r.config = config_from_json(parse_meta_json(tf, "config", path, true), path + " (config metadata)");
-  r.info.hint = tf.meta("hint");
-  r.info.words = string_list(parse_meta_json(tf, "words", path, false), "words", path);
-  r.info.speakers = string_list(parse_meta_json(tf, "speakers", path, false), "speakers", path);
-  r.info.mean_dir_vec = number_list(parse_meta_json(tf, "mean_dir_vec", path, false), "mean_dir_vec", path);
-  r.info.mean_pose = number_list(parse_meta_json(tf, "mean_pose", path, false), "mean_pose", path);
-  auto training = parse_meta_json(tf, "training", path, false);
-  r.info.training = training.is_null() ? nlohmann::json::object() : training;
-  const Skeleton& sk = config_skeleton(r.config);
-  require(r.info.mean_dir_vec.empty() || int64_t(r.info.mean_dir_vec.size()) == sk.pose_dim(), path,
-          "mean_dir_vec metadata has the wrong length");
-  require(r.info.mean_pose.empty() || int64_t(r.info.mean_pose.size()) == 3 * sk.n_joints, path,
-          "mean_pose metadata has the wrong length");
-  require(r.info.words.empty() || int64_t(r.info.words.size()) == r.config.n_words, path,
-          "word vocabulary has " + std::to_string(r.info.words.size()) + " entries, config n_words is " +
-              std::to_string(r.config.n_words));
-  require(r.info.speakers.empty() || int64_t(r.info.speakers.size()) == r.config.n_speakers, path,
-          "speaker list has " + std::to_string(r.info.speakers.size()) + " entries, config n_speakers is " +
-              std::to_string(r.config.n_speakers));
-  r.has_discriminator = tf.meta("has_discriminator", "true") == "true";
+  ModelFileMeta m = parse_model_file_meta(tf, path);
+  r.config = std::move(m.config);
+  r.info = std::move(m.info);
+  r.has_discriminator = m.has_discriminator;
   if (!build) return r;
+  int64_t values = 0;  // the config is the file's: a model larger than its tensors is refused unbuilt
+  for (const auto& [k, t] : tf.tensors) values += t.numel();
+  check_model_size(r.config, path, values);
   r.model = HA2GModel(r.config);
   StateDict sd = tf.tensors;
   if (!r.has_discriminator)  // keep the freshly initialised D (inference does not use it)
@@ -168,14 +104,14 @@ void save_fgd_net_file(const std::string& path, MotionAE& net, const nlohmann::j
   meta["latent_dim"] = std::to_string(net->options.latent_dim());
   meta["linear_leaky_slope"] = nlohmann::json(net->options.linear_leaky_slope()).dump();
   meta["info"] = info.dump();
-  save_safetensors(path, for_storage(state_dict(*net), false), meta);
+  save_safetensors(path, for_storage(state_dict(*net), false), meta, /*digest=*/true);
 }
 
 MotionAE load_fgd_net_file(const std::string& path, torch::Device device, nlohmann::json* info) {
   TensorFile tf = load_safetensors(path);
-  check_format(tf, path, kFgdNetFileFormat);
+  check_file_format(tf, path, kFgdNetFileFormat);
   auto num = [&](const std::string& key) {
-    auto j = parse_meta_json(tf, key, path, true);
+    auto j = model_meta_json(tf, key, path, true);
     if (!j.is_number()) fail(path, "metadata '" + key + "' must be a number");
     return j.get<double>();
   };
@@ -185,7 +121,7 @@ MotionAE load_fgd_net_file(const std::string& path, torch::Device device, nlohma
   MotionAE net(MotionAEOptions(int64_t(pd)).latent_dim(int64_t(ld)).linear_leaky_slope(slope));
   load_state_dict(*net, tf.tensors, path);
   if (info) {
-    auto j = parse_meta_json(tf, "info", path, false);
+    auto j = model_meta_json(tf, "info", path, false);
     *info = j.is_null() ? nlohmann::json::object() : j;
   }
   net->eval();

@@ -9,24 +9,12 @@
 #include <vector>
 
 #include "model/config.h"
+#include "modelfile/model_meta.h"
 #include "model/discriminator.h"
 #include "model/motion_ae.h"
 #include "model/ha2g_model.h"
 
 namespace ha2g {
-
-inline constexpr const char* kModelFileFormat = "ha2g-model";
-inline constexpr int kModelFileVersion = 1;
-inline constexpr const char* kFgdNetFileFormat = "ha2g-fgd-net";
-
-struct ModelFileInfo {
-  std::string hint;                   // free text shown to users (e.g. "TED-Expressive, trained by ...")
-  std::vector<std::string> words;     // word vocabulary by index (PAD, SOS, EOS, UNK, ...); may be empty
-  std::vector<std::string> speakers;  // speaker vocabulary by index (row 0 unused); may be empty
-  std::vector<double> mean_dir_vec;   // stored only when different from the skeleton's table
-  std::vector<double> mean_pose;      // likewise
-  nlohmann::json training = nlohmann::json::object();  // epoch, FGD, dataset, command line...
-};
 
 struct SaveModelOptions {
   bool float16 = false;  // store floating tensors as F16 (loaded back as float32)
