@@ -8,6 +8,7 @@
 #include "common/error.h"
 #include "modelfile/model_file.h"
 #include "model/discriminator.h"
+#include "model/model_size.h"
 #include "model/motion_ae.h"
 #include "model/ha2g_model.h"
 
@@ -135,8 +136,10 @@ ModelConfig config_from_published(const PublishedCheckpoint& ck, const ImportOpt
       ok = v.is_boolean();
       if (ok) d = v;
     } else if (d.is_number_integer()) {
-      ok = v.is_number_integer() || (v.is_number_float() && v.get<double>() == std::floor(v.get<double>()));
-      if (ok) d = int64_t(v.get<double>());
+      // A float is taken only when it is an integer that fits: int64_t(1e300) or of NaN is undefined.
+      ok = v.is_number_integer() || (v.is_number_float() && v.get<double>() == std::floor(v.get<double>()) &&
+                                     std::fabs(v.get<double>()) < 9.2e18);
+      if (ok && v.is_number_float()) d = int64_t(v.get<double>());
       if (ok && v.is_number_integer()) d = v.get<int64_t>();
     } else if (d.is_number()) {
       ok = v.is_number();
@@ -176,6 +179,11 @@ ModelConfig config_from_published(const PublishedCheckpoint& ck, const ImportOpt
 
   ModelConfig cfg = config_from_json(j, ck.source + " (args)");
   validate_config(cfg, ck.source + " (args)");
+  // The config comes from the file: refuse a model the file's tensors cannot fill before building it.
+  int64_t values = 0;
+  for (const auto& [k, sd] : ck.state_dicts)
+    for (const auto& [name, t] : sd) values += t.numel();
+  check_model_size(cfg, ck.source + " (args)", values);
   if (detect_kind(ck) == "ha2g") {
     int levels = 0;
     for (const auto& [k, sd] : ck.state_dicts) levels = std::max(levels, level_of(k));

@@ -1,6 +1,7 @@
 // Published checkpoint reader (see published.h): walks the generic pickle tree of the .bin.
 #include "convert/published.h"
 
+#include <algorithm>
 #include <sstream>
 
 #include "common/error.h"
@@ -24,6 +25,19 @@ PublishedVocab read_vocab(const pk::Value& v, const std::string& where) {
   if (const pk::Value* n = v.get("name"); n && n->is(pk::Type::Str)) out.name = n->s;
   out.n_words = v.at("n_words", where).as_int(where + ".n_words");
   if (out.n_words < 0 || out.n_words > (int64_t(1) << 26)) fail(where, "implausible n_words " + std::to_string(out.n_words));
+  // n_words sizes the index2word table built below: it must be backed by what the file holds (its
+  // dictionaries, or an embedding matrix with that many rows), not just by one integer.
+  {
+    size_t listed = 0;
+    for (const char* k : {"word2index", "index2word"})
+      if (const pk::Value* d = v.get(k); d && d->is(pk::Type::Dict)) listed = std::max(listed, d->entries.size());
+    int64_t rows = 0;
+    if (const pk::Value* e = v.get("word_embedding_weights"); e && e->is(pk::Type::Tensor) && e->tensor.defined() && e->tensor.dim() == 2)
+      rows = e->tensor.size(0);
+    if (out.n_words > int64_t(listed) + 4 && out.n_words > rows)
+      fail(where, "n_words " + std::to_string(out.n_words) + " but the vocabulary lists only " + std::to_string(listed) +
+                      " words (and no embedding matrix of that many rows)");
+  }
   if (const pk::Value* w2i = v.get("word2index")) {
     if (!w2i->is(pk::Type::Dict)) fail(where, "word2index is not a dict");
     for (const auto& [k, idx] : w2i->entries) {
@@ -48,9 +62,15 @@ PublishedVocab read_vocab(const pk::Value& v, const std::string& where) {
   return out;
 }
 
-bool same_view(const pk::TensorRef& a, const pk::TensorRef& b, const torch::Tensor& ta, const torch::Tensor& tb) {
-  return !a.storage_key.empty() && a.storage_key == b.storage_key && a.offset == b.offset && a.sizes == b.sizes &&
-         a.strides == b.strides && ta.scalar_type() == tb.scalar_type();
+// Two tensors alias each other when they are the same view (storage, offset, sizes, strides, dtype) —
+// as a key, so a state dict of n tensors is checked in O(n log n), not O(n²).
+std::string view_key(const pk::TensorRef& r, const torch::Tensor& t) {
+  if (r.storage_key.empty()) return "";
+  std::string k = r.storage_key + '\0' + std::to_string(r.offset) + '\0' + c10::toString(t.scalar_type());
+  for (int64_t x : r.sizes) k += ',' + std::to_string(x);
+  k += '/';
+  for (int64_t x : r.strides) k += ',' + std::to_string(x);
+  return k;
 }
 
 // The model state dicts we import must hold only tensors (checked strictly by the caller); any other "*_dict"
@@ -93,17 +113,16 @@ PublishedCheckpoint read_published_checkpoint(const std::string& path, bool load
       ck.speaker = read_vocab(*v, where);
     } else if (v->is(pk::Type::Dict) && is_state_dict(key, *v)) {
       auto& sd = ck.state_dicts[key];
-      std::vector<std::pair<std::string, const pk::Value*>> seen;
+      std::map<std::string, std::string> seen;  // view key → first tensor name with that view
       for (const auto& [nk, t] : v->entries) {
         const std::string& name = nk->as_str(where + " key");
         if (!t->is(pk::Type::Tensor) || t->numpy || t->pending) fail(where, "'" + name + "' is " + pk::describe(*t) + ", not a tensor");
         const std::string full = key + "." + name;
-        for (const auto& [prev, pv] : seen)
-          if (same_view(t->ref, pv->ref, t->tensor, pv->tensor)) {
-            ck.aliases[full] = key + "." + prev;
-            break;
-          }
-        seen.push_back({name, t});
+        const std::string vk = view_key(t->ref, t->tensor);
+        if (!vk.empty()) {
+          auto [it, fresh] = seen.emplace(vk, name);
+          if (!fresh) ck.aliases[full] = key + "." + it->second;
+        }
         ck.refs[full] = t->ref;
         sd.push_back({name, t->tensor});
       }
