@@ -134,66 +134,16 @@ struct Token {
 
 // Praat's text format is a stream of numbers, "strings" ("" escapes a quote) and <flags>; labels such as
 // `xmin =`, `intervals [3]:` and `! comments` are ignored. The short format is the same without labels.
-std::vector<Token> tokenize_praat(const std::string& s, const std::string& source) {
-  std::vector<Token> toks;
-  size_t i = 0, n = s.size();
-  while (i < n) {
-    char c = s[i];
-    if (c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v') {
-      ++i;
-    } else if (c == '!') {
-      while (i < n && s[i] != '\n') ++i;
-    } else if (c == '"') {
-      std::string str;
-      ++i;
-      bool closed = false;
-      while (i < n) {
-        if (s[i] == '"') {
-          if (i + 1 < n && s[i + 1] == '"') {
-            str += '"';
-            i += 2;
-            continue;
-          }
-          ++i;
-          closed = true;
-          break;
-        }
-        str += s[i++];
-      }
-      require(closed, source, "unterminated string in TextGrid");
-      toks.push_back({Token::kString, std::move(str), 0});
-    } else if (c == '<') {
-      size_t e = s.find('>', i);
-      require(e != std::string::npos && e - i < 64, source, "malformed <flag> in TextGrid");
-      toks.push_back({Token::kFlag, s.substr(i + 1, e - i - 1), 0});
-      i = e + 1;
-    } else if (c == '[') {
-      size_t e = s.find(']', i);
-      require(e != std::string::npos, source, "unterminated [ in TextGrid");
-      i = e + 1;
-    } else if ((c >= '0' && c <= '9') || ((c == '-' || c == '+' || c == '.') && i + 1 < n &&
-                                          ((s[i + 1] >= '0' && s[i + 1] <= '9') || s[i + 1] == '.'))) {
-      const char* start = s.c_str() + i;
-      char* end = nullptr;
-      double v = std::strtod(start, &end);
-      require(end != start, source, "malformed number in TextGrid");
-      toks.push_back({Token::kNumber, std::string(start, size_t(end - start)), v});
-      i += size_t(end - start);
-    } else {
-      while (i < n && !std::isspace((unsigned char)s[i]) && s[i] != '"') ++i;  // a label
-    }
-  }
-  return toks;
-}
-
+// Tokens are produced one at a time (no token list): memory stays with the words kept, not the file's
+// token count, and every count in the file is checked against the bytes that remain.
 class TokenReader {
  public:
-  TokenReader(std::vector<Token> t, const std::string& src) : toks_(std::move(t)), src_(src) {}
+  TokenReader(const std::string& s, const std::string& src) : s_(s), src_(src) {}
+
   const Token& next(Token::Kind kind, const char* what) {
-    require(pos_ < toks_.size(), src_, std::string("TextGrid truncated: expected ") + what);
-    const Token& t = toks_[pos_++];
-    require(t.kind == kind, src_, std::string("malformed TextGrid: expected ") + what + ", got '" + t.text + "'");
-    return t;
+    require(lex(), src_, std::string("TextGrid truncated: expected ") + what);
+    require(tok_.kind == kind, src_, std::string("malformed TextGrid: expected ") + what + ", got '" + tok_.text + "'");
+    return tok_;
   }
   double number(const char* what) {
     double v = next(Token::kNumber, what).number;
@@ -203,8 +153,9 @@ class TokenReader {
   int64_t count(const char* what, int64_t per_item) {
     double v = number(what);
     require(v >= 0 && v == std::floor(v), src_, std::string("invalid ") + what + " " + num_str(v));
-    // Each item needs at least `per_item` more tokens: rejects absurd counts before looping.
-    require(v * double(per_item) <= double(toks_.size() - pos_), src_,
+    // Each item needs at least `per_item` more tokens of at least one byte: absurd counts are refused
+    // before looping.
+    require(v * double(per_item) <= double(s_.size() - i_), src_,
             std::string("TextGrid truncated: ") + what + " " + num_str(v) + " exceeds the data");
     return int64_t(v);
   }
@@ -212,9 +163,67 @@ class TokenReader {
   std::string flag(const char* what) { return next(Token::kFlag, what).text; }
 
  private:
-  std::vector<Token> toks_;
-  size_t pos_ = 0;
+  // The next token into tok_; false at the end of the text.
+  bool lex() {
+    const std::string& s = s_;
+    const size_t n = s.size();
+    size_t& i = i_;
+    while (i < n) {
+      char c = s[i];
+      if (c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v') {
+        ++i;
+      } else if (c == '!') {
+        while (i < n && s[i] != '\n') ++i;
+      } else if (c == '"') {
+        std::string str;
+        ++i;
+        bool closed = false;
+        while (i < n) {
+          if (s[i] == '"') {
+            if (i + 1 < n && s[i + 1] == '"') {
+              str += '"';
+              i += 2;
+              continue;
+            }
+            ++i;
+            closed = true;
+            break;
+          }
+          str += s[i++];
+        }
+        require(closed, src_, "unterminated string in TextGrid");
+        tok_ = {Token::kString, std::move(str), 0};
+        return true;
+      } else if (c == '<') {
+        size_t e = s.find('>', i);
+        require(e != std::string::npos && e - i < 64, src_, "malformed <flag> in TextGrid");
+        tok_ = {Token::kFlag, s.substr(i + 1, e - i - 1), 0};
+        i = e + 1;
+        return true;
+      } else if (c == '[') {
+        size_t e = s.find(']', i);
+        require(e != std::string::npos, src_, "unterminated [ in TextGrid");
+        i = e + 1;
+      } else if ((c >= '0' && c <= '9') || ((c == '-' || c == '+' || c == '.') && i + 1 < n &&
+                                            ((s[i + 1] >= '0' && s[i + 1] <= '9') || s[i + 1] == '.'))) {
+        const char* start = s.c_str() + i;
+        char* end = nullptr;
+        double v = std::strtod(start, &end);
+        require(end != start, src_, "malformed number in TextGrid");
+        tok_ = {Token::kNumber, std::string(start, size_t(std::min<ptrdiff_t>(end - start, 64))), v};
+        i += size_t(end - start);
+        return true;
+      } else {
+        while (i < n && !std::isspace((unsigned char)s[i]) && s[i] != '"') ++i;  // a label
+      }
+    }
+    return false;
+  }
+
+  const std::string& s_;
   std::string src_;
+  size_t i_ = 0;
+  Token tok_{Token::kFlag, "", 0};
 };
 
 struct Tier {
@@ -282,7 +291,7 @@ std::string normalize_word(const std::string& s) {
 std::vector<Word> parse_textgrid(const std::string& raw, const std::string& source, const std::string& tier) {
   const std::string text = to_utf8(raw);
   require(text.rfind("ooBinaryFile", 0) != 0, source, "binary TextGrid files are not supported (save as text)");
-  TokenReader r(tokenize_praat(text, source), source);
+  TokenReader r(text, source);
   std::string file_type = r.string("File type");
   require(file_type == "ooTextFile" || file_type == "ooTextFile short", source,
           "not a Praat text file (File type \"" + file_type + "\")");
@@ -302,12 +311,18 @@ std::vector<Word> parse_textgrid(const std::string& raw, const std::string& sour
       r.number("tier xmin");
       r.number("tier xmax");
       int64_t n_items = r.count("interval count", tr.interval ? 3 : 2);
+      // Only the items of a tier that can be picked below are kept (the rest is parsed and dropped).
+      const std::string lname = lower_ascii(tr.name);
+      bool have_interval = false;
+      for (const Tier& t : tiers) have_interval = have_interval || (t.interval && !t.items.empty());
+      const bool keep = !tier.empty() ? lname == lower_ascii(tier)
+                                      : tr.interval && (lname == "words" || lname == "word" || !have_interval);
       for (int64_t k = 0; k < n_items; ++k) {
         Word w;
         w.start = r.number("interval xmin");
         w.end = tr.interval ? r.number("interval xmax") : w.start;
         w.word = r.string("interval text");
-        tr.items.push_back(std::move(w));
+        if (keep) tr.items.push_back(std::move(w));
       }
       tiers.push_back(std::move(tr));
     }
@@ -469,7 +484,8 @@ std::vector<Word> parse_words(const std::string& text, const std::string& source
 }
 
 std::vector<Word> load_words(const std::string& path, const WordReadOptions& o) {
-  return parse_words(read_file(path, size_t(1) << 28), path, o);
+  // 64 MiB is a TextGrid of days of speech; the cap bounds what the parsers below can be asked to hold.
+  return parse_words(read_file(path, size_t(64) << 20), path, o);
 }
 
 std::vector<int64_t> frame_word_slots(const std::vector<Word>& words,
