@@ -2,13 +2,14 @@
 #include "data/store.h"
 
 #include <lmdb.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 
+#include "common/atomic_file.h"
 #include "common/error.h"
+#include "data/lmdb_check.h"
 #include "io/safetensors.h"
 #include "text/words.h"
 
@@ -26,6 +27,9 @@ namespace {
 constexpr const char* kMetaKey = "meta";
 // Records larger than this are refused on read (a 42-frame TED-Expressive record is ~150 KB).
 constexpr size_t kMaxRecordBytes = size_t(64) << 20;
+// Bounds on stored positions: far beyond any recording, small enough that no arithmetic on them overflows.
+constexpr int64_t kMaxFrame = int64_t(1) << 40;
+constexpr double kMaxSeconds = 1e9;
 
 void check_lmdb(int rc, const std::string& where, const std::string& what) {
   if (rc != MDB_SUCCESS) fail(where, what + ": " + mdb_strerror(rc));
@@ -182,9 +186,12 @@ WindowRecord parse_record(std::string_view bytes, const WindowGeometry& g, const
   r.clip_index = meta_int(f, "clip_index", where);
   r.start_frame = meta_int(f, "start_frame", where);
   r.end_frame = meta_int(f, "end_frame", where);
-  require(r.end_frame - r.start_frame == g.window_frames && r.start_frame >= 0, where, "inconsistent frame range");
+  // Compared without subtracting first: crafted values near INT64_MIN/MAX must not overflow.
+  require(r.start_frame >= 0 && r.start_frame <= kMaxFrame && r.end_frame == r.start_frame + g.window_frames, where,
+          "inconsistent frame range");
   r.start_time = meta_double(f, "start_time", where);
   r.end_time = meta_double(f, "end_time", where);
+  require(std::fabs(r.start_time) <= kMaxSeconds && std::fabs(r.end_time) <= kMaxSeconds, where, "window time out of range");
   require(r.end_time > r.start_time, where, "end_time must be after start_time");
   auto words = meta_json(f, "words", where);
   require(words.is_array(), where, "metadata 'words' must be an array");
@@ -192,7 +199,9 @@ WindowRecord parse_record(std::string_view bytes, const WindowGeometry& g, const
     require(w.is_array() && w.size() == 3 && w[0].is_string() && w[1].is_number() && w[2].is_number(), where,
             "metadata 'words' entries must be [text, start, end]");
     r.words.push_back({w[0].get<std::string>(), w[1].get<double>(), w[2].get<double>()});
-    require(std::isfinite(r.words.back().start) && std::isfinite(r.words.back().end), where, "non-finite word time");
+    require(std::isfinite(r.words.back().start) && std::isfinite(r.words.back().end) &&
+                std::fabs(r.words.back().start) <= kMaxSeconds && std::fabs(r.words.back().end) <= kMaxSeconds,
+            where, "word time not finite or out of range");
   }
   return r;
 }
@@ -321,6 +330,11 @@ Dataset::~Dataset() = default;
 std::shared_ptr<const Dataset> Dataset::open(const std::string& dir) {
   require(fs::is_directory(dir), dir, "dataset folder not found");
   require(fs::is_regular_file(fs::path(dir) / "data.mdb"), dir, "not a dataset folder (no data.mdb)");
+  // LMDB does not validate its pages: check the file's structure before LMDB maps it.
+  const LmdbFileInfo lf = check_lmdb_file((fs::path(dir) / "data.mdb").string());
+  for (const char* name : {kMetaKey, kSplitNames[0], kSplitNames[1], kSplitNames[2]})
+    require(lf.entries.count(name) != 0, dir,
+            std::string("dataset has no '") + name + "' table (incomplete or corrupt build)");
   std::shared_ptr<Dataset> ds(new Dataset());
   ds->dir_ = dir;
   ds->env_ = std::make_unique<Env>();
@@ -332,6 +346,13 @@ std::shared_ptr<const Dataset> Dataset::open(const std::string& dir) {
   // MDB_NOTLS lets worker threads share the environment with their own read transactions.
   int rc = mdb_env_open(e.env, dir.c_str(), MDB_RDONLY | MDB_NOLOCK | MDB_NOTLS, 0644);
   if (rc != MDB_SUCCESS) fail(dir, std::string("cannot open dataset (corrupt or not LMDB): ") + mdb_strerror(rc));
+  MDB_envinfo ei;
+  MDB_stat es;
+  check_lmdb(mdb_env_info(e.env, &ei), dir, "LMDB");
+  check_lmdb(mdb_env_stat(e.env, &es), dir, "LMDB");
+  // The file may have changed between the check and the open: the same pages, or refuse.
+  // Every value LMDB can hand out was checked to lie inside the file (check_lmdb_file).
+  require(es.ms_psize == lf.page_size && ei.me_last_pgno == lf.last_page, dir, "data.mdb changed while it was opened");
   MDB_txn* txn = nullptr;
   check_lmdb(mdb_txn_begin(e.env, nullptr, MDB_RDONLY, &txn), dir, "cannot read dataset");
   auto open_db = [&](const char* name, MDB_dbi* dbi) {
@@ -348,6 +369,10 @@ std::shared_ptr<const Dataset> Dataset::open(const std::string& dir) {
   if (rc != MDB_SUCCESS) {
     mdb_txn_abort(txn);
     fail(dir, "dataset has no metadata record (incomplete build?)");
+  }
+  if (v.mv_size > kMaxRecordBytes) {
+    mdb_txn_abort(txn);
+    fail(dir, "metadata record too large (" + std::to_string(v.mv_size) + " bytes)");
   }
   try {
     ds->meta_ = parse_meta(std::string_view(static_cast<const char*>(v.mv_data), v.mv_size), dir + " (metadata record)");
@@ -413,8 +438,11 @@ struct DatasetWriter::Env {
   ~Env() {
     if (env) mdb_env_close(env);
     if (!finished && !work_dir.empty()) {
-      std::error_code ec;
-      fs::remove_all(work_dir, ec);
+      try {
+        remove_tree(work_dir);
+      } catch (const Error&) {
+        // Leaves a hidden ".<name>.<random>.partial" folder; never throws from a destructor.
+      }
     }
   }
 };
@@ -422,7 +450,8 @@ struct DatasetWriter::Env {
 DatasetWriter::DatasetWriter(const std::string& dir, bool overwrite, int64_t map_size_bytes)
     : env_(std::make_unique<Env>()), dir_(dir) {
   std::error_code ec;
-  if (fs::exists(dir, ec)) {
+  if (fs::exists(fs::symlink_status(dir, ec))) {
+    require(!fs::is_symlink(fs::symlink_status(dir, ec)), dir, "is a symlink: give the folder itself (a link is never replaced)");
     require(fs::is_directory(dir, ec), dir, "exists and is not a folder");
     bool empty = fs::is_empty(dir, ec);
     if (!empty) {
@@ -430,14 +459,10 @@ DatasetWriter::DatasetWriter(const std::string& dir, bool overwrite, int64_t map
       require(fs::exists(fs::path(dir) / "data.mdb"), dir, "refusing to overwrite a folder that is not a dataset");
     }
   }
-  // Build into a sibling folder and rename at finish(), so no half-built dataset is ever visible.
+  // Build into a new hidden sibling folder (unpredictable name, created exclusively) and swap it in at
+  // finish(), so no half-built dataset is ever visible.
   env_->final_dir = dir;
-  fs::path norm = fs::path(dir).lexically_normal();
-  if (!norm.has_filename()) norm = norm.parent_path();  // "out/" → "out"
-  env_->work_dir = norm.string() + ".partial." + std::to_string(::getpid());
-  fs::remove_all(env_->work_dir, ec);
-  fs::create_directories(env_->work_dir, ec);
-  require(!ec, env_->work_dir, "cannot create folder: " + ec.message());
+  env_->work_dir = make_temp_dir_for(dir);
   auto& e = *env_;
   check_lmdb(mdb_env_create(&e.env), dir, "cannot create LMDB environment");
   check_lmdb(mdb_env_set_maxdbs(e.env, 8), dir, "LMDB");
@@ -502,9 +527,14 @@ void DatasetWriter::finish(DatasetMeta meta) {
   env_->env = nullptr;
   std::error_code ec;
   fs::remove(fs::path(env_->work_dir) / "lock.mdb", ec);  // readers open lock-free
-  if (fs::exists(dir_)) fs::remove_all(dir_, ec);
-  fs::rename(env_->work_dir, dir_, ec);
-  require(!ec, dir_, "cannot move the built dataset into place: " + ec.message());
+  // What the constructor checked may have changed since: only an empty folder or a dataset is replaced
+  // (re-checked now, without following symlinks; replace_dir_atomic refuses a link in its place).
+  if (fs::exists(fs::symlink_status(dir_, ec))) {
+    require(fs::is_directory(fs::symlink_status(dir_, ec)), dir_, "is no longer a folder; the new dataset is not moved there");
+    require(fs::is_empty(dir_, ec) || fs::exists(fs::path(dir_) / "data.mdb", ec), dir_,
+            "is no longer empty or a dataset; the new dataset is not moved there");
+  }
+  replace_dir_atomic(env_->work_dir, dir_);
   env_->finished = true;
 }
 
