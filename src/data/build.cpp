@@ -22,89 +22,6 @@
 namespace ha2g::data {
 namespace fs = std::filesystem;
 
-// ---------------------------------------------------------------------------------------------- manifest
-
-std::vector<ClipSpec> read_manifest(const std::string& dir) {
-  const std::string path = (fs::path(dir) / "clips.jsonl").string();
-  require(fs::is_regular_file(path), path, "clip manifest not found (a dataset build needs DIR/clips.jsonl)");
-  std::ifstream in(path);
-  require(bool(in), path, "cannot read");
-  std::vector<ClipSpec> clips;
-  std::set<std::string> names;
-  std::string line;
-  int64_t lineno = 0;
-  while (std::getline(in, line)) {
-    ++lineno;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    const std::string where = path + ":" + std::to_string(lineno);
-    nlohmann::json j;
-    try {
-      j = nlohmann::json::parse(line);
-    } catch (const std::exception&) {
-      fail(where, "not a JSON object");
-    }
-    require(j.is_object(), where, "not a JSON object");
-    auto str = [&](const char* k, bool required) -> std::string {
-      if (!j.contains(k)) {
-        require(!required, where, std::string("missing \"") + k + "\"");
-        return "";
-      }
-      require(j[k].is_string() && !j[k].get<std::string>().empty(), where, std::string("\"") + k + "\" must be a non-empty string");
-      return j[k].get<std::string>();
-    };
-    ClipSpec c;
-    c.line = lineno;
-    c.name = str("name", true);
-    c.audio = str("audio", true);
-    c.keypoints = str("keypoints", true);
-    c.video = str("video", false);
-    if (c.video.empty()) c.video = c.name;
-    c.speaker = str("speaker", false);
-    if (c.speaker.empty()) c.speaker = c.video;
-    require(j.contains("fps") && j["fps"].is_number(), where, "missing numeric \"fps\" (keypoint frame rate)");
-    c.fps = j["fps"].get<double>();
-    require(std::isfinite(c.fps) && c.fps > 0 && c.fps <= 1000, where, "\"fps\" must be in (0, 1000]");
-    c.transcript = str("transcript", false);
-    if (!j.contains("words")) {
-      // Checked by the build: only --words-from asr|align can do without.
-    } else if (j["words"].is_string()) {
-      c.words_file = j["words"].get<std::string>();
-    } else {
-      require(j["words"].is_array(), where, "\"words\" must be a file name or an array of [word, start, end]");
-      c.inline_words = true;
-      for (const auto& w : j["words"]) {
-        require(w.is_array() && w.size() == 3 && w[0].is_string() && w[1].is_number() && w[2].is_number(), where,
-                "inline words must be [word, start, end]");
-        c.words.push_back({w[0].get<std::string>(), w[1].get<double>(), w[2].get<double>()});
-      }
-    }
-    require(names.insert(c.name).second, where, "duplicate clip name '" + c.name + "'");
-    clips.push_back(std::move(c));
-  }
-  require(!clips.empty(), path, "manifest lists no clips");
-  return clips;
-}
-
-void write_manifest(const std::string& dir, const std::vector<ClipSpec>& clips) {
-  write_file_atomic((fs::path(dir) / "clips.jsonl").string(), [&](std::ostream& o) {
-    for (const auto& c : clips) {
-      nlohmann::json j{{"name", c.name}, {"audio", c.audio}, {"keypoints", c.keypoints}, {"fps", c.fps},
-                       {"video", c.video}, {"speaker", c.speaker}};
-      if (!c.transcript.empty()) j["transcript"] = c.transcript;
-      if (!c.has_words()) {
-        // no words: --words-from asr|align
-      } else if (c.inline_words) {
-        nlohmann::json w = nlohmann::json::array();
-        for (const auto& x : c.words) w.push_back({x.text, x.start, x.end});
-        j["words"] = w;
-      } else {
-        j["words"] = c.words_file;
-      }
-      o << j.dump() << "\n";
-    }
-  });
-}
-
 // ---------------------------------------------------------------------------------------------- pieces
 
 int64_t num_windows(int64_t n_frames, int64_t window, int64_t stride) {
@@ -295,6 +212,17 @@ void count(nlohmann::json& j, const std::string& key, int64_t n = 1) {
 
 nlohmann::json build_dataset(const std::string& clips_dir, const std::string& out_dir, const BuildOptions& opt) {
   const auto specs = read_manifest(clips_dir);
+  // Files outside the clips folder are allowed (a manifest may point into a shared corpus) but never
+  // silently: they are listed in the report, or refused with clips_root_only.
+  const std::vector<std::string> outside = paths_outside(specs, clips_dir);
+  if (!outside.empty()) {
+    std::string list;
+    for (size_t i = 0; i < outside.size() && i < 3; ++i) list += (i ? "; " : "") + outside[i];
+    if (outside.size() > 3) list += "; ... (" + std::to_string(outside.size()) + " in all)";
+    require(!opt.clips_root_only, clips_dir,
+            std::to_string(outside.size()) + " manifest path(s) lead outside the clips folder (--clips-root-only): " + list);
+    if (opt.progress) std::fprintf(stderr, "build: note: %zu manifest path(s) outside %s: %s\n", outside.size(), clips_dir.c_str(), list.c_str());
+  }
   const WindowGeometry& g = opt.geometry;
   require(opt.normalize_with == "skeleton" || opt.normalize_with == "dataset", "--normalize-with",
           "must be 'skeleton' or 'dataset'");
@@ -311,6 +239,10 @@ nlohmann::json build_dataset(const std::string& clips_dir, const std::string& ou
                         {"windows", {{"total", 0}}},
                         {"rejected_clips", nlohmann::json::object()},
                         {"rejected_windows", nlohmann::json::object()}};
+  if (!outside.empty())
+    report["clips_outside_root"] = {
+        {"count", outside.size()},
+        {"paths", std::vector<std::string>(outside.begin(), outside.begin() + long(std::min<size_t>(outside.size(), 20)))}};
   std::map<std::string, int64_t> clip_counter;  // clip index within its video
 
   // Pass A: raw keypoints → clip filters and the mean pose / dir vec of the training clips.
@@ -478,6 +410,7 @@ nlohmann::json build_dataset(const std::string& clips_dir, const std::string& ou
   if (opt.words_from != "file") report["words_from"] = {{"mode", opt.words_from}, {"clips", words_log}};
   report["options"] = {{"normalize_with", opt.normalize_with},
                        {"words_from", opt.words_from},
+                       {"clips_root_only", opt.clips_root_only},
                        {"audio_float16", opt.audio_float16},
                        {"resampler", opt.resampler},
                        {"window_filter", {{"pose_diff_mean", opt.window_filter.pose_diff_mean},

@@ -9,30 +9,10 @@
 
 #include "asr/options.h"
 #include "data/filters.h"
+#include "data/manifest.h"
 #include "data/store.h"
 
 namespace ha2g::data {
-
-// One clip of the manifest `clips.jsonl` (one JSON object per line; see docs/datasets.md):
-//   {"name": "talk7_003", "audio": "talk7_003.wav", "keypoints": "talk7_003.npy", "fps": 25,
-//    "words": "talk7_003.TextGrid", "video": "talk7", "speaker": "talk7"}
-// Paths are relative to the manifest's folder. "words" may also be an inline array [[word, start, end], …].
-// "transcript" (a text file of the folder, or the text itself) is what --words-from align aligns; with
-// --words-from asr|align "words" may be absent.
-// "video" defaults to the name, "speaker" to the video.
-struct ClipSpec {
-  std::string name, audio, keypoints, words_file, video, speaker, transcript;
-  double fps = 0;
-  bool inline_words = false;
-  std::vector<WindowRecord::Word> words;  // when inline
-  int64_t line = 0;                       // manifest line, for messages
-  bool has_words() const { return inline_words || !words_file.empty(); }
-};
-
-// Reads and validates `<dir>/clips.jsonl` (unique names, required fields, positive fps).
-std::vector<ClipSpec> read_manifest(const std::string& dir);
-// Writes a manifest (atomically); used by the synthetic corpus and tests.
-void write_manifest(const std::string& dir, const std::vector<ClipSpec>& clips);
 
 struct BuildOptions {
   std::string skeleton;            // "" = from the first clip's joint count
@@ -47,6 +27,9 @@ struct BuildOptions {
   int64_t max_spec_mismatch = 5;   // clip skipped when its spectrogram and poses differ by more frames
   int split_modulus = 10, val_remainder = 8, test_remainder = 9;  // clip index within its video
   bool overwrite = false;
+  // Manifest paths that leave the clips folder (absolute, "..", or a symlink out) are used and listed in
+  // the build report; true refuses them instead.
+  bool clips_root_only = false;
   bool progress = true;
   // Where window words come from: "file" (the manifest's words, published), "asr" (recognized from the
   // audio: the HA2G-ASR setting), "align" (the clip's transcript aligned to the audio).
