@@ -9,6 +9,7 @@
 #include "data/build.h"
 #include "data/store.h"
 #include "data/synth.h"
+#include "data/verify.h"
 
 namespace ha2g::cli {
 namespace {
@@ -50,6 +51,7 @@ void print_vec(const char* name, const std::vector<double>& v, size_t n = 6) {
 struct BuildArgs {
   std::string clips, out, skeleton, normalize_with = "skeleton", resampler = "resampy";
   bool overwrite = false, quiet = false, no_window_filter = false, no_clip_filter = false, float32_audio = false;
+  bool clips_root_only = false;
   double min_duration = 3.0;
   std::string words_from = "file";
   AsrArgs asr;
@@ -65,6 +67,8 @@ void add_build_options(CLI::App* b, BuildArgs& a) {
   b->add_flag("--no-clip-filter", a.no_clip_filter, "keep clips the clip filters would reject");
   b->add_flag("--float32-audio", a.float32_audio, "mel from float32 audio and store float32 (published: float16)");
   b->add_flag("--overwrite", a.overwrite, "replace an existing dataset in --out");
+  b->add_flag("--clips-root-only", a.clips_root_only,
+              "refuse manifest paths that lead outside the clips folder (default: use them, list them in the report)");
   b->add_flag("-q,--quiet", a.quiet, "no progress output");
   b->add_option("--words-from", a.words_from,
                 "window words: file (the manifest's, published) | asr (recognized from the audio: HA2G-ASR) | "
@@ -84,6 +88,7 @@ data::BuildOptions to_options(const BuildArgs& a) {
   o.clip_filter.enabled = !a.no_clip_filter;
   o.audio_float16 = !a.float32_audio;
   o.overwrite = a.overwrite;
+  o.clips_root_only = a.clips_root_only;
   o.progress = !a.quiet;
   o.words_from = a.words_from;
   o.asr = asr_options_from(a.asr, 0);
@@ -133,6 +138,7 @@ Command cmd("dataset",
             "Build, inspect or synthesize datasets (LMDB of 42-frame windows; see docs/datasets.md).\n"
             "  build --clips DIR --out DIR   from a folder with clips.jsonl (wav + keypoints .npy + words per clip)\n"
             "  info DIR                      sizes, vocabulary, statistics and the build report\n"
+            "  verify DIR                    read and check every record (do this before trusting a dataset from elsewhere)\n"
             "  synth --out DIR               a synthetic speech+gesture test corpus (espeak-ng), then built",
             [](CLI::App& app) {
               app.require_subcommand(1);
@@ -147,6 +153,16 @@ Command cmd("dataset",
               CLI::App* inf = app.add_subcommand("info", "Print a dataset's sizes and statistics");
               inf->add_option("dir", *info_dir, "dataset folder")->required();
               inf->add_flag("--json", *info_json, "machine-readable output");
+
+              auto verify_dir = std::make_shared<std::string>();
+              auto verify_quiet = std::make_shared<bool>(false);
+              CLI::App* ver = app.add_subcommand(
+                  "verify",
+                  "Check a dataset completely: its LMDB structure, metadata and every record (sizes, finite values,\n"
+                  "vocabulary indices, word slots). A dataset from elsewhere is trusted input only after it passes.\n"
+                  "Example: ha2g dataset verify downloaded/ted_expressive_train");
+              ver->add_option("dir", *verify_dir, "dataset folder")->required();
+              ver->add_flag("-q,--quiet", *verify_quiet, "no progress bar");
 
               auto so = std::make_shared<data::SynthOptions>();
               auto sa = std::make_shared<BuildArgs>();
@@ -170,6 +186,14 @@ Command cmd("dataset",
                   return 0;
                 }
                 if (inf->parsed()) return run_info(*info_dir, *info_json);
+                if (ver->parsed()) {
+                  auto rep = data::verify_dataset(*verify_dir, !*verify_quiet);
+                  for (const auto& p : rep.problems) std::fprintf(stderr, "error: %s\n", p.c_str());
+                  if (rep.bad > int64_t(rep.problems.size()))
+                    std::fprintf(stderr, "error: ... and %lld more bad records\n", (long long)(rep.bad - int64_t(rep.problems.size())));
+                  std::printf("%s\n", rep.line().c_str());
+                  return rep.ok() ? 0 : 1;
+                }
                 if (sy->parsed()) {
                   const std::string clips = (fs::path(sa->out) / "clips").string();
                   so->progress = !sa->quiet;
