@@ -4,14 +4,19 @@
 
 #include <ATen/CPUGeneratorImpl.h>
 
+#include <unistd.h>
+
+#include <filesystem>
 #include <mutex>
 #include <set>
 
+#include "common/atomic_file.h"
 #include "common/error.h"
 #include "io/safetensors.h"
 #include "model/weights.h"
 
 namespace ha2g::train {
+namespace fs = std::filesystem;
 namespace {
 
 std::string state_key(const torch::Tensor& p) { return c10::guts::to_string(p.unsafeGetTensorImpl()); }
@@ -65,7 +70,45 @@ void save_train_state(const std::string& path, torch::nn::Module& model, const s
                       {"optimizers", opt_meta},
                       {"extra", st.extra}};
   meta["state"] = s.dump();
-  save_safetensors(path, t, meta);
+  // Keep the state being replaced: link it to the ".prev" name (a new link renamed over the old one, so
+  // the previous copy is never missing either), then write the new one atomically with its digest.
+  if (::access(path.c_str(), F_OK) == 0) {
+    const std::string prev = previous_state_path(path);
+    const std::string tmp = temp_path_for(prev);
+    ::unlink(tmp.c_str());
+    if (::link(path.c_str(), tmp.c_str()) == 0)
+      rename_atomic(tmp, prev);
+    else
+      ::unlink(tmp.c_str());  // no hard links on this filesystem: only the newest state is kept
+  }
+  save_safetensors(path, t, meta, /*digest=*/true);
+}
+
+std::string previous_state_path(const std::string& path) {
+  fs::path p(path);
+  return (p.parent_path() / (p.stem().string() + ".prev" + p.extension().string())).string();
+}
+
+TrainState resume_train_state(const std::string& path, torch::nn::Module& model, const std::vector<NamedOptimizer>& opts,
+                              std::string* used, std::vector<std::string>* notes) {
+  std::vector<std::string> why;
+  for (const std::string& p : {path, previous_state_path(path)}) {
+    if (::access(p.c_str(), F_OK) != 0) {
+      why.push_back(p + ": missing");
+      continue;
+    }
+    try {
+      TrainState st = load_train_state(p, model, opts);
+      if (used) *used = p;
+      if (notes) *notes = why;
+      return st;
+    } catch (const Error& e) {
+      why.push_back(e.what());
+    }
+  }
+  std::string all;
+  for (const auto& w : why) all += (all.empty() ? "" : "; ") + w;
+  fail(path, "no usable training state to resume from (" + all + ")");
 }
 
 TrainState load_train_state(const std::string& path, torch::nn::Module& model, const std::vector<NamedOptimizer>& opts,

@@ -30,13 +30,24 @@ struct TrainState {
 };
 
 // Writes model tensors ("model.<name>"), optimizer state ("opt.<opt>.<param>.exp_avg|exp_avg_sq" plus
-// step counts and lr in metadata), the CPU generator state ("rng.cpu") and `state`.
+// step counts and lr in metadata), the CPU generator state ("rng.cpu") and `state`, with a content digest,
+// atomically (a kill at any moment leaves the old file or the new one). The state it replaces is kept as
+// previous_state_path(path) (a hard link), so a newest state that is later damaged still leaves one behind.
 void save_train_state(const std::string& path, torch::nn::Module& model, const std::vector<NamedOptimizer>& opts,
                       const TrainState& state);
+
+// "<dir>/last.safetensors" → "<dir>/last.prev.safetensors".
+std::string previous_state_path(const std::string& path);
 
 // Restores everything saved by save_train_state into `model` and `opts` (on the model's device). Error
 // naming the file when the format is wrong or any tensor is missing, unexpected or mis-shaped.
 TrainState load_train_state(const std::string& path, torch::nn::Module& model, const std::vector<NamedOptimizer>& opts,
                             bool restore_rng = true);
+
+// Resume: the newest good state — `path`, else previous_state_path(path) when `path` is missing or fails
+// validation (format, digest, names, shapes). `used` gets the file taken; `notes` one line per file passed
+// over. Error when neither is usable (both reasons named).
+TrainState resume_train_state(const std::string& path, torch::nn::Module& model, const std::vector<NamedOptimizer>& opts,
+                              std::string* used, std::vector<std::string>* notes);
 
 }  // namespace ha2g::train

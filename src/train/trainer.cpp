@@ -205,11 +205,17 @@ TrainSummary run_training(const TrainOptions& o) {
   const std::string best_path = (fs::path(o.out_dir) / "best.safetensors").string();
   const std::string metrics_path = (fs::path(o.out_dir) / "metrics.jsonl").string();
   std::error_code ec;
+  // Crash safety: a killed run leaves its last complete state (atomic writes) and at most hidden temporaries,
+  // removed here. A run killed before its first state was saved resumes from epoch 0.
+  const bool have_state = fs::exists(last_path, ec) || fs::exists(previous_state_path(last_path), ec);
+  const bool started = fs::exists(metrics_path, ec) || fs::exists(fs::path(o.out_dir) / "config.yml", ec);
   if (o.resume)
-    require(fs::exists(last_path, ec), last_path, "nothing to resume (no training state in " + o.out_dir + ")");
+    require(have_state || started, last_path, "nothing to resume (no training state in " + o.out_dir + ")");
   else
-    require(!fs::exists(last_path, ec), o.out_dir,
+    require(!have_state, o.out_dir,
             "already holds a training run (last.safetensors): pass --resume to continue it or choose another --out");
+  if (int n = remove_stale_temps(o.out_dir); n > 0 && !o.quiet)
+    std::fprintf(stderr, "train: removed %d temporary file(s) left by an interrupted run\n", n);
 
   torch::manual_seed(seed);
   HA2GModel model(cfg);
@@ -230,11 +236,16 @@ TrainSummary run_training(const TrainOptions& o) {
 
   TrainState st;
   st.best_metric_name = o.ae_path.empty() ? "val_loss" : "fgd";
-  if (o.resume) {
-    st = load_train_state(last_path, *model, named);
+  if (o.resume && have_state) {
+    std::string used;
+    std::vector<std::string> passed_over;
+    st = resume_train_state(last_path, *model, named, &used, &passed_over);
     model->train();
+    for (const auto& n : passed_over) std::fprintf(stderr, "train: warning: %s; using %s\n", n.c_str(), used.c_str());
     if (!o.quiet)
       std::fprintf(stderr, "train: resuming %s at epoch %lld\n", o.out_dir.c_str(), (long long)st.next_epoch);
+  } else if (o.resume && !o.quiet) {
+    std::fprintf(stderr, "train: resuming %s at epoch 0 (it was stopped before its first state was saved)\n", o.out_dir.c_str());
   }
 
   MotionAE ae{nullptr};
