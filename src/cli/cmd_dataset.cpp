@@ -40,6 +40,9 @@ void print_report(const nlohmann::json& r) {
                 (long long)w["stored"].value("val", int64_t(0)), (long long)w["stored"].value("test", int64_t(0)));
   std::printf("\n");
   print_counts("rejected windows", r.value("rejected_windows", nlohmann::json::object()));
+  if (r.contains("clips_outside_root") && r["clips_outside_root"].contains("paths") && !r["clips_outside_root"]["paths"].empty())
+    std::printf("files outside the clips folder: %lld (first: %s)\n", (long long)r["clips_outside_root"].value("count", int64_t(0)),
+                r["clips_outside_root"]["paths"][0].get<std::string>().c_str());
 }
 
 void print_vec(const char* name, const std::vector<double>& v, size_t n = 6) {
