@@ -14,6 +14,16 @@ endif()
 option(HA2G_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(HA2G_BUILD_BENCH "Build benchmarks" ON)
 option(HA2G_BUILD_FUZZ "Build fuzz targets (needs clang with libFuzzer)" OFF)
+# ASan + UBSan build of the parsers of outside files: test_parsers and the fuzz drivers, compiled from the
+# parser sources with the sanitizers (GCC or clang); nothing else is built in such a build folder.
+option(HA2G_SANITIZE "Build only the parser tests and fuzz drivers, with AddressSanitizer + UBSan" OFF)
+if(HA2G_SANITIZE)
+  set(HA2G_BUILD_FUZZ ON)
+  set(HA2G_BUILD_BENCH OFF)
+  set(HA2G_SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g -O1)
+  # LibTorch is not instrumented and keeps its allocations to exit: leaks are not what this build checks.
+  set(HA2G_SANITIZE_ENV ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1)
+endif()
 
 # Debian's libtorch-dev by default; any LibTorch >= 1.13 (CUDA too) through CMAKE_PREFIX_PATH.
 find_package(Torch REQUIRED)
@@ -56,12 +66,13 @@ add_subdirectory(src)
 if(HA2G_BUILD_TESTS OR HA2G_BUILD_FUZZ)
   enable_testing()
 endif()
+# fuzz/ before tests/: the sanitized test_parsers reuses fuzz/'s parser library and its precompiled header.
+if(HA2G_BUILD_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 if(HA2G_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 if(HA2G_BUILD_BENCH)
   add_subdirectory(bench)
-endif()
-if(HA2G_BUILD_FUZZ)
-  add_subdirectory(fuzz)
 endif()

@@ -7,26 +7,12 @@
 
 #include "common/error.h"
 #include "io/pickle.h"
+#include "builders.h"
 #include "seeds.h"
 
 namespace {
 
-// Minimal protocol-2 writer for the seeds (the opcodes torch.save uses).
-struct P {
-  std::string b = "\x80\x02";
-  P& op(char c) { b.push_back(c); return *this; }
-  P& raw(const std::string& s) { b += s; return *this; }
-  P& str(const std::string& s) {
-    op('X');
-    for (int k = 0; k < 4; ++k) b.push_back(char((s.size() >> (8 * k)) & 0xff));
-    return raw(s);
-  }
-  P& i(int v) { return op('K').op(char(v)); }
-  P& glob(const std::string& m, const std::string& n) { return op('c').raw(m + "\n" + n + "\n"); }
-  P& put(int k) { return op('q').op(char(k)); }
-  P& get(int k) { return op('h').op(char(k)); }
-  std::string done() { return b + "."; }
-};
+using P = ha2g::craft::Pickle;
 
 ha2g::fuzz::Seeds make_seeds() {
   ha2g::fuzz::Seeds s;
@@ -55,6 +41,19 @@ ha2g::fuzz::Seeds make_seeds() {
   static const char nested[] = "\x80\x02]q\x00(K\x01}q\x01X\x01\x00\x00\x00kh\x00s)\x8a\x02\xff\x7f\x85" "e.";
   static const char proto4[] = "\x80\x04\x95\x0c\x00\x00\x00\x00\x00\x00\x00\x8c\x01" "a\x94\x8f\x94(K\x01\x90\x86\x94.";
   s.push_back({"nested.pkl", std::string(nested, sizeof nested - 1)});
+  {  // hostile: a dict keyed by a 40-level doubling tuple, and the same tuple inside a list (to_json)
+    P p;
+    ha2g::craft::doubling_tuple(p, 40);
+    p.op('}').get(40).op('N').op('s').op(']').get(40).op('a').op('\x86');
+    s.push_back({"doubling_tuple.pkl", p.done()});
+  }
+  {  // hostile: one memoised string encoded again and again
+    P p;
+    p.glob("_codecs", "encode").put(1).str(std::string(4096, 'x')).str("latin1").op('\x86').put(2).op('0').op('0');
+    for (int k = 0; k < 64; ++k) p.get(1).get(2).op('R').op('0');
+    p.op('N');
+    s.push_back({"codecs_repeat.pkl", p.done()});
+  }
   s.push_back({"protocol4.pkl", std::string(proto4, sizeof proto4 - 1)});
   return s;
 }
@@ -67,21 +66,18 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  // The production limits and work budget (only storages are faked: they have no archive behind them here).
   ha2g::pickle::Options o;
   o.source = "fuzz.pkl";
   o.object_classes = {"argparse.Namespace"};
-  o.limits.max_values = 1 << 16;
-  o.limits.max_memo = 1 << 12;
-  o.limits.max_stack = 1 << 14;
-  o.limits.max_elements = 1 << 16;
   o.load_storage = [](const ha2g::pickle::StorageRequest& rq) {
-    if (rq.numel > (1 << 16)) ha2g::fail("fuzz", "storage too large for the fuzzer");
+    if (rq.numel > (1 << 22)) ha2g::fail("fuzz", "storage larger than the fuzzer fakes");
     return torch::zeros({rq.numel}, torch::TensorOptions().dtype(rq.dtype));
   };
   try {
     ha2g::pickle::Tree t = ha2g::pickle::unpickle(std::string_view(reinterpret_cast<const char*>(data), size), o);
     (void)ha2g::pickle::describe(t.root());
-    (void)ha2g::pickle::to_json(t.root(), 64).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+    (void)ha2g::pickle::to_json(t.root()).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   } catch (const ha2g::Error&) {
   }
   return 0;

@@ -10,34 +10,12 @@
 #include "common/error.h"
 #include "io/pickle.h"
 #include "io/zip_reader.h"
+#include "builders.h"
 #include "seeds.h"
 
 namespace {
 
-// A ZIP archive built in memory with libzip (stored or deflated entries).
-std::string make_zip(const std::vector<std::pair<std::string, std::string>>& files, bool deflate) {
-  zip_error_t er;
-  zip_error_init(&er);
-  zip_source_t* src = zip_source_buffer_create(nullptr, 0, 0, &er);
-  zip_source_keep(src);
-  zip_t* z = zip_open_from_source(src, ZIP_TRUNCATE, &er);
-  for (const auto& [name, data] : files) {
-    zip_source_t* s = zip_source_buffer(z, data.data(), data.size(), 0);
-    zip_int64_t idx = zip_file_add(z, name.c_str(), s, ZIP_FL_OVERWRITE);
-    zip_set_file_compression(z, zip_uint64_t(idx), deflate ? ZIP_CM_DEFLATE : ZIP_CM_STORE, 0);
-  }
-  zip_close(z);
-  std::string out;
-  if (zip_source_open(src) == 0) {
-    char buf[4096];
-    zip_int64_t n;
-    while ((n = zip_source_read(src, buf, sizeof buf)) > 0) out.append(buf, size_t(n));
-    zip_source_close(src);
-  }
-  zip_source_free(src);
-  zip_error_fini(&er);
-  return out;
-}
+using ha2g::craft::make_zip;
 
 // A string literal with embedded NULs.
 template <size_t N>
@@ -55,6 +33,14 @@ ha2g::fuzz::Seeds make_seeds() {
   s.push_back({"ckpt_stored.zip", make_zip({{"model/data.pkl", pkl}, {"model/data/0", data}, {"model/version", "3\n"}}, false)});
   s.push_back({"ckpt_deflate.zip", make_zip({{"x/data.pkl", pkl}, {"x/data/0", data}}, true)});
   s.push_back({"plain.zip", make_zip({{"a.txt", "hello"}, {"dir/b", std::string(100, 'b')}}, true)});
+  // Hand-written structures: an entry inside another's data, and entries listed out of order.
+  {
+    using ha2g::craft::RawEntry;
+    std::string inner = ha2g::craft::raw_zip({RawEntry{"b", 0, "BBBB"}});
+    inner.resize(30 + 1 + 4);  // just b's local header and data
+    s.push_back({"overlap.zip", ha2g::craft::raw_zip({RawEntry{"a", 0, inner}, RawEntry{"b", 0, "BBBB", 0, 0, 31}})});
+    s.push_back({"reordered.zip", ha2g::craft::raw_zip({RawEntry{"a", 0, "AAAA"}, RawEntry{"b", 0, "BBBB"}}, {1, 0})});
+  }
   return s;
 }
 
@@ -66,22 +52,18 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  ha2g::ZipLimits zl;
-  zl.max_entries = 1 << 12;
-  zl.max_entry_bytes = 1 << 24;
+  // The production limits: only the pickle's own budget bounds what a small archive may cost.
+  const ha2g::ZipLimits zl;
   try {
     ha2g::ZipReader z = ha2g::ZipReader::from_memory(std::string(reinterpret_cast<const char*>(data), size), "fuzz.zip", zl);
     for (const auto& e : z.entries()) {
       try {
-        (void)z.read(e, 1 << 20);
+        (void)z.read(e);
       } catch (const ha2g::Error&) {
       }
     }
     ha2g::pickle::TorchLoadOptions o;
     o.zip = zl;
-    o.max_pickle_bytes = 1 << 20;
-    o.pickle.limits.max_values = 1 << 16;
-    o.pickle.limits.max_elements = 1 << 22;
     (void)ha2g::pickle::load_torch_checkpoint(z, o);
   } catch (const ha2g::Error&) {
   }
