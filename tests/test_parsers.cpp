@@ -239,6 +239,22 @@ TEST(ZipLayout, ArchivesOfLibzipStillLoad) {
   fs::remove_all(dir);
 }
 
+// Found by fuzz_zip_file (scripts/fuzz_long.sh, UBSan): an entry read into growing memory computed
+// `nullptr + offset` on every chunk after the first — undefined behaviour for any entry over 64 KiB or any
+// short read of libzip. Only the ASan + UBSan build (-DHA2G_SANITIZE=ON) sees it fail before the fix.
+TEST(ZipLayout, EntriesReadInManyChunksAreWhole) {
+  std::string big(200 << 10, '\0');
+  for (size_t i = 0; i < big.size(); ++i) big[i] = char((i * 7919) >> 5);
+  const std::string dir = test::temp_dir("zip_chunks");
+  for (int deflate = 0; deflate < 2; ++deflate) {
+    write(dir + "/c.zip", craft::make_zip({{"x/big", big}, {"x/small", "s"}}, deflate != 0));
+    ZipReader z = ZipReader::open(dir + "/c.zip");
+    EXPECT_EQ(z.read("x/big"), big) << "deflate " << deflate;
+    EXPECT_EQ(z.read("x/small"), "s");
+  }
+  fs::remove_all(dir);
+}
+
 // ---- finding 3: sizes from one integer --------------------------------------------------------------------
 
 // A Vocab claiming 2^26 words with none listed: published.cpp built a 2^26-string table (2 GB).

@@ -307,8 +307,10 @@ void read_entry(zip_t* za, const std::string& source, const ZipEntry& e, char* f
   try {
     while (done < e.size) {
       uint64_t want = std::min<uint64_t>(e.size - done, uint64_t(1) << 26);
-      char* dst = fixed + done;
-      if (grow) {
+      char* dst = nullptr;  // not `fixed + done` up front: `fixed` is null when growing (UB found by fuzz_zip_file)
+      if (!grow) {
+        dst = fixed + done;
+      } else {
         if (grow->size() < done + want) {
           const uint64_t cap = std::min<uint64_t>(e.size, std::max<uint64_t>(uint64_t(1) << 16, 2 * uint64_t(grow->size())));
           grow->resize(size_t(std::max(cap, done + std::min<uint64_t>(want, uint64_t(1) << 16))));
