@@ -359,6 +359,31 @@ TEST(YamlConfig, DeepNestingIsRefused) {
   EXPECT_THROW(apply_config_override(c, "mean_pose=*a"), Error);
 }
 
+// Found by fuzz_config (scripts/fuzz_long.sh): after a leading ',' yaml-cpp's event parser reports empty
+// documents forever, and the alias guard walked to the last document: `--set 'hidden_size=, 2]28'` (or a
+// config file starting with ',') hung. Configs are one document, read as YAML::Load reads them.
+TEST(YamlConfig, LeadingFlowIndicatorDoesNotHang) {
+  for (const std::string v : {", 2]28", ","}) {
+    std::string r = run_bounded([&] { ModelConfig c; apply_config_override(c, "hidden_size=" + v, "--set"); }, uint64_t(1) << 30, 20);
+    EXPECT_TRUE(starts_with(r, "error: ")) << "'" << v << "': " << r;
+    r = run_bounded([&] { (void)parse_model_config(v + "\n", "x.yml"); }, uint64_t(1) << 30, 20);
+    EXPECT_NE(r, "timeout") << v;
+    EXPECT_EQ(r.rfind("signal", 0), std::string::npos) << r;
+  }
+  // A second document is not read (as before the guard): its alias is never expanded.
+  EXPECT_EQ(parse_model_config("hidden_size: 64\n---\nmean_pose: *a\n", "two.yml").hidden_size, 64);
+}
+
+// Found by fuzz_config: a string value that is not UTF-8 (`name: "\xe9"`) was accepted, and writing the
+// config back (config.yml of a run, a model file's metadata) threw an uncaught JSON exception.
+TEST(YamlConfig, StringsMustBeUtf8) {
+  std::string r = run_bounded([] { (void)config_to_yaml(parse_model_config("name: t\xe9\xe9\n", "u.yml")); }, uint64_t(1) << 30, 20);
+  EXPECT_ERROR_HAS(r, "UTF-8");
+  r = run_bounded([] { ModelConfig c; apply_config_override(c, "name=\xff", "--set"); (void)config_to_json(c).dump(); }, uint64_t(1) << 30, 20);
+  EXPECT_ERROR_HAS(r, "UTF-8");
+  EXPECT_EQ(parse_model_config("name: \xc3\xa9t\xc3\xa9\n", "ok.yml").name, "\xc3\xa9t\xc3\xa9");
+}
+
 // ---- finding 7: overlap checks and zero-size dimensions -----------------------------------------------------
 
 namespace {

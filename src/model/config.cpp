@@ -68,6 +68,13 @@ void set_from_yaml(T& field, const YAML::Node& n, const std::string& key, const 
       }
       if (!n.IsScalar()) bad("not a scalar");
       field = n.as<std::string>();
+      // Configs are written back as JSON (model files, config.yml), whose writer throws on invalid UTF-8
+      // (an uncaught exception found by fuzz_config): refuse it here, naming the key.
+      try {
+        (void)nlohmann::json(field).dump();
+      } catch (const nlohmann::json::exception&) {
+        bad("not valid UTF-8 text");
+      }
     } else {
       if (!n.IsScalar()) bad("not a scalar");
       if constexpr (std::is_same_v<T, int64_t>) {
@@ -199,8 +206,9 @@ YAML::Node load_yaml_guarded(const std::string& text, const std::string& source)
     std::istringstream in(text);
     YAML::Parser parser(in);
     YamlGuard guard(source);
-    while (parser.HandleNextDocument(guard)) {
-    }
+    // The first document only, as YAML::Load reads: on some broken inputs (", 2]28", found by fuzz_config)
+    // yaml-cpp's parser reports empty documents forever, so looping to the end would hang.
+    parser.HandleNextDocument(guard);
     return YAML::Load(text);
   } catch (const YAML::Exception& e) {
     fail(source, std::string("YAML syntax error: ") + e.what());
