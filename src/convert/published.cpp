@@ -102,7 +102,9 @@ PublishedCheckpoint read_published_checkpoint(const std::string& path, bool load
     const std::string& key = kv->s;
     const std::string where = path + ": " + key;
     if (key == "args") {
-      ck.args = pk::to_json(*v);
+      // The published args are a few hundred hyper-parameters (a few KiB of JSON); 1 MiB bounds a shared
+      // value repeated at every use to well under a second (16 MiB ran past fuzz_checkpoint's -timeout=10).
+      ck.args = pk::to_json(*v, 64, uint64_t(1) << 20);
     } else if (key == "epoch") {
       ck.epoch = v->as_int(where);
     } else if (key == "pose_dim") {
