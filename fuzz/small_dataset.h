@@ -37,8 +37,7 @@ inline data::WindowRecord small_record(const data::WindowGeometry& g, const Skel
   r.start_time = double(r.start_frame) / g.fps;
   r.end_time = double(r.end_frame) / g.fps;
   r.words = {{"hello", r.start_time, r.start_time + 0.1}, {"world", r.start_time + 0.12, r.start_time + 0.2}};
-  const double sample_end = r.start_time + (r.end_time - r.start_time) * double(g.n_poses) / double(g.window_frames);
-  r.word_slots = data::word_slots(r.words, r.start_time, (sample_end - r.start_time) / double(g.n_poses), g.n_poses, words);
+  r.word_slots = data::window_word_slots(r, g, words);
   r.speaker = 1;
   return r;
 }

@@ -43,9 +43,7 @@ VerifyReport verify_dataset(const std::string& dir, bool progress, size_t max_pr
       try {
         WindowRecord r = ds->record(sp, i);  // structure, shapes, finiteness, index ranges
         // The stored slots must be the ones the record's own words give with the dataset vocabulary.
-        const double duration = r.end_time - r.start_time;
-        const double sample_end = r.start_time + duration * double(g.n_poses) / double(g.window_frames);
-        torch::Tensor expect = word_slots(r.words, r.start_time, (sample_end - r.start_time) / double(g.n_poses), g.n_poses, m.words);
+        torch::Tensor expect = window_word_slots(r, g, m.words);
         if (!torch::equal(expect, r.word_slots))
           throw Error(dir + " (" + kSplitNames[sp] + " record " + std::to_string(i) + ")",
                       "word slots do not match the record's words");
