@@ -139,6 +139,11 @@ TEST(AsrOptions, BadSettingsAreOneLineErrors) {
     EXPECT_NE(std::string(e.what()).find("a.yml:2"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("no_such_key"), std::string::npos) << e.what();
   }
+  // The settings file goes through the configs' YAML guard: aliases refused, size bounded (both were read).
+  std::ofstream(d + "/alias.yml") << "beam: &b 1e-40\nwbeam: *b\n";
+  EXPECT_THROW(asr::load_asr_options(d + "/alias.yml"), Error);
+  std::ofstream(d + "/big.yml") << "# " << std::string(size_t(2) << 20, 'x') << "\n";
+  EXPECT_THROW(asr::load_asr_options(d + "/big.yml"), Error);
   asr::AsrOptions o;
   asr::apply_asr_override(o, "max_chunk_s=15", "--asr-set");
   EXPECT_EQ(o.max_chunk_s, 15.0);

@@ -1,7 +1,6 @@
 // AsrOptions: YAML file, key=value overrides, JSON and help text, all from HA2G_ASR_FIELDS.
 #include "asr/options.h"
 
-#include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -9,7 +8,9 @@
 #include <sstream>
 #include <type_traits>
 
+#include "common/atomic_file.h"
 #include "common/error.h"
+#include "common/yaml.h"
 
 namespace ha2g::asr {
 namespace {
@@ -101,14 +102,8 @@ void AsrOptions::validate(const std::string& where) const {
 }
 
 AsrOptions load_asr_options(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    fail(path, "cannot read the file");
-  } catch (const YAML::Exception& e) {
-    fail(path, std::string("invalid YAML: ") + e.what());
-  }
+  // A settings file is a few hundred bytes; 1 MiB bounds what an outside file can make the parser do.
+  YAML::Node root = load_yaml_guarded(read_file(path, size_t(1) << 20), path);
   AsrOptions o;
   if (root.IsNull()) return o;
   require(root.IsMap(), path, "expected a mapping of asr settings");

@@ -1,1 +1,1 @@
-ha2g_add_lib(ha2g_common SOURCES error.cpp atomic_file.cpp progress.cpp runtime.cpp DEPS Threads::Threads)
+ha2g_add_lib(ha2g_common SOURCES error.cpp atomic_file.cpp progress.cpp runtime.cpp yaml.cpp DEPS Threads::Threads yaml-cpp)
