@@ -124,6 +124,31 @@ TEST(Wav, BadInputIsOneLineErrorNamingTheFile) {
   EXPECT_THROW(decode_audio("RIFF\x10\0\0\0WAVEjunk", "mem"), Error);
 }
 
+// #14 finding 6: a small file that decodes to hours of audio is refused by its header (a 7 MB FLAC of 10 h
+// of silence took > 4.5 GB before), and huge finite samples (inf power, NaN features) are an error.
+TEST(Wav, LongAudioAndHugeSamplesAreRefused) {
+  auto refused = [](const std::string& bytes, const std::string& name, const std::string& what) {
+    try {
+      decode_audio(bytes, name);
+      ADD_FAILURE() << name << " accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  // 5 hours at 1 Hz: 18000 frames, 36 kB — longer than the 4 h default, though tiny.
+  const std::string five_hours = wav_bytes(1, 1, 1, 16, std::string(2 * 5 * 3600, '\0'));
+  refused(five_hours, "long.wav", "too long");
+  AudioLimits six_hours;
+  six_hours.max_seconds = 6 * 3600;
+  EXPECT_EQ(decode_audio(five_hours, "long.wav", six_hours).frames(), 5 * 3600);
+  float big[2] = {0.25f, 1e17f};
+  refused(wav_bytes(3, 1, 16000, 32, std::string(reinterpret_cast<const char*>(big), sizeof(big))), "huge.wav",
+          "magnitude");
+  AudioLimits mono;
+  mono.max_channels = 1;
+  EXPECT_THROW(decode_audio(wav_bytes(1, 2, 16000, 16, std::string(8, '\0')), "stereo.wav", mono), Error);
+}
+
 TEST(Wav, SharedFilesLoad) {
   HA2G_REQUIRE_SHARED("data/speech/jfk_float32_shortfmt.wav");
   const std::string sp = test::shared_dir() + "/data/speech/";

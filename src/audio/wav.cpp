@@ -46,53 +46,65 @@ sf_count_t mem_write(const void*, sf_count_t, void*) { return 0; }
 sf_count_t mem_tell(void* u) { return static_cast<MemStream*>(u)->pos; }
 
 // Reads every frame of an opened file, validating what the header claims against what is really there.
-Audio read_all(SNDFILE* f, const SF_INFO& info, const std::string& where, int64_t max_frames) {
-  require(info.channels >= 1 && info.channels <= 64, where,
-          "unsupported channel count " + std::to_string(info.channels));
+Audio read_all(SNDFILE* f, const SF_INFO& info, const std::string& where, const AudioLimits& lim) {
+  require(info.channels >= 1 && info.channels <= lim.max_channels, where,
+          "unsupported channel count " + std::to_string(info.channels) + " (limit " + std::to_string(lim.max_channels) + ")");
   require(info.samplerate >= 1 && info.samplerate <= 1000000, where,
           "unsupported sample rate " + std::to_string(info.samplerate));
   require(info.frames >= 0, where, "invalid frame count");
-  require(info.frames <= max_frames, where,
-          "too long: " + std::to_string(info.frames) + " frames (limit " + std::to_string(max_frames) + ")");
+  const int64_t max_frames =
+      std::min<int64_t>(lim.max_frames, int64_t(std::min(lim.max_seconds * info.samplerate, 9e18)));
+  auto too_long = [&](int64_t frames) {
+    return "too long: " + std::to_string(frames) + " frames = " + std::to_string(int64_t(double(frames) / info.samplerate)) +
+           " s at " + std::to_string(info.samplerate) + " Hz (limit " + std::to_string(int64_t(lim.max_seconds)) + " s, " +
+           std::to_string(lim.max_frames) + " frames)";
+  };
+  require(info.frames <= max_frames, where, too_long(info.frames));
   Audio a;
   a.sample_rate = info.samplerate;
   a.channels = info.channels;
   // Read in blocks instead of trusting the header's frame count for one big allocation: a truncated
-  // file claims more frames than it has.
+  // file claims more frames than it has, a stream may not say at all.
   const sf_count_t block = 1 << 16;
   std::vector<float> buf(size_t(block) * size_t(info.channels));
   while (true) {
     sf_count_t got = sf_readf_float(f, buf.data(), block);
     if (got <= 0) break;
-    a.samples.insert(a.samples.end(), buf.begin(), buf.begin() + got * info.channels);
-    require(int64_t(a.samples.size()) / info.channels <= max_frames, where, "too long");
+    const auto end = buf.begin() + got * info.channels;
+    for (auto it = buf.begin(); it != end; ++it) {
+      if (!std::isfinite(*it)) fail(where, "audio contains NaN or infinite samples");
+      if (std::fabs(*it) > lim.max_abs_sample)
+        fail(where, "sample magnitude " + std::to_string(std::fabs(*it)) + " beyond the limit " +
+                        std::to_string(lim.max_abs_sample) + " (float audio is expected in [-1, 1])");
+    }
+    a.samples.insert(a.samples.end(), buf.begin(), end);
+    const int64_t frames = int64_t(a.samples.size()) / info.channels;
+    require(frames <= max_frames, where, too_long(frames));
   }
   require(sf_error(f) == SF_ERR_NO_ERROR, where, std::string("decode error: ") + sf_strerror(f));
   require(!a.samples.empty(), where, "no audio samples (empty or truncated file)");
-  for (float v : a.samples)
-    if (!std::isfinite(v)) fail(where, "audio contains NaN or infinite samples");
   return a;
 }
 
 }  // namespace
 
-Audio load_audio(const std::string& path, int64_t max_frames) {
+Audio load_audio(const std::string& path, const AudioLimits& limits) {
   std::error_code ec;
   require(std::filesystem::exists(path, ec), path, "no such file");
   require(!std::filesystem::is_directory(path, ec), path, "is a directory, not an audio file");
   SF_INFO info{};
   SndPtr f(sf_open(path.c_str(), SFM_READ, &info));
   if (!f) fail(path, std::string("cannot read audio: ") + sf_strerror(nullptr));
-  return read_all(f.get(), info, path, max_frames);
+  return read_all(f.get(), info, path, limits);
 }
 
-Audio decode_audio(const std::string& bytes, const std::string& source, int64_t max_frames) {
+Audio decode_audio(const std::string& bytes, const std::string& source, const AudioLimits& limits) {
   MemStream m{bytes.data(), sf_count_t(bytes.size()), 0};
   SF_VIRTUAL_IO io{mem_len, mem_seek, mem_read, mem_write, mem_tell};
   SF_INFO info{};
   SndPtr f(sf_open_virtual(&io, SFM_READ, &info, &m));
   if (!f) fail(source, std::string("cannot read audio: ") + sf_strerror(nullptr));
-  return read_all(f.get(), info, source, max_frames);
+  return read_all(f.get(), info, source, limits);
 }
 
 std::vector<float> downmix_mean(const Audio& a) {
