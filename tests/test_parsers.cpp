@@ -677,12 +677,18 @@ TEST(Manifest, PathsOutsideTheClipsFolderAreFound) {
   const std::string text =
       "{\"name\": \"a\", \"audio\": \"a.wav\", \"keypoints\": \"sub/a.npy\", \"fps\": 15, \"words\": \"a.TextGrid\"}\n"
       "{\"name\": \"b\", \"audio\": \"../other/b.wav\", \"keypoints\": \"" + d + "/other/b.npy\", \"fps\": 15, "
-      "\"words\": \"sub/out/b.TextGrid\"}\n";
+      "\"words\": \"sub/out/b.TextGrid\"}\n"
+      // A transcript is a path only when such a file exists: c's text is not one, d's file lies outside.
+      "{\"name\": \"c\", \"audio\": \"c.wav\", \"keypoints\": \"c.npy\", \"fps\": 15, \"transcript\": \"/ hello ..\"}\n"
+      "{\"name\": \"d\", \"audio\": \"d.wav\", \"keypoints\": \"d.npy\", \"fps\": 15, \"transcript\": \"../other/d.txt\"}\n";
+  std::ofstream(d + "/other/d.txt") << "hello world\n";
   auto clips = data::parse_manifest(text, "clips.jsonl");
-  ASSERT_EQ(clips.size(), 2u);
+  ASSERT_EQ(clips.size(), 4u);
+  EXPECT_FALSE(clips[2].has_words());
   auto out = data::paths_outside(clips, d + "/clips");
-  ASSERT_EQ(out.size(), 3u);
-  for (const auto& o : out) EXPECT_EQ(o.rfind("b: ", 0), 0u) << o;
+  ASSERT_EQ(out.size(), 4u);
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(out[i].rfind("b: ", 0), 0u) << out[i];
+  EXPECT_EQ(out[3].rfind("d: ../other/d.txt", 0), 0u) << out[3];
   EXPECT_THROW(data::parse_manifest("{\"name\": \"x\"}\n", "m"), Error);
   fs::remove_all(d);
 }
