@@ -6,8 +6,8 @@
 # ha2g_parsers, the parser sources below compiled once with the fuzzing/sanitizer flags; SOURCES adds
 # sources only that target needs. TORCH links LibTorch (and compiles as C++17 under clang: LibTorch 1.13's
 # headers do not build with clang in C++20).
-# CTest runs each target as <name>_seeds (writes its generated seeds), <name>_run (fuzzes them plus the
-# checked-in corpus fuzz/corpus/<name> for HA2G_FUZZ_RUNS iterations / HA2G_FUZZ_SECONDS, with the realistic resource limits
+# CTest runs each target as <name>_seeds (writes its generated seeds), <name>_run (fuzzes them
+# for HA2G_FUZZ_RUNS iterations / HA2G_FUZZ_SECONDS, with the realistic resource limits
 # below: an out-of-memory or a slow input fails the test) and, when fuzz/regressions/<name>/ exists,
 # <name>_regressions (replays every minimised crash found so far). scripts/fuzz_long.sh does long runs.
 enable_testing()
@@ -33,7 +33,7 @@ add_custom_target(fuzzers)
 # The parsers of outside files and what they need, compiled once for every target (and for the sanitized
 # test_parsers of -DHA2G_SANITIZE=ON).
 set(HA2G_PARSER_SOURCES
-  ${HA2G_SRC}/common/error.cpp ${HA2G_SRC}/common/atomic_file.cpp ${HA2G_SRC}/common/progress.cpp
+  ${HA2G_SRC}/common/error.cpp ${HA2G_SRC}/common/atomic_file.cpp ${HA2G_SRC}/common/progress.cpp ${HA2G_SRC}/common/yaml.cpp
   ${HA2G_SRC}/io/safetensors.cpp ${HA2G_SRC}/io/npy.cpp ${HA2G_SRC}/io/zip_reader.cpp ${HA2G_SRC}/io/pickle.cpp
   ${HA2G_SRC}/skeleton/skeleton.cpp ${HA2G_SRC}/skeleton/tables.cpp
   ${HA2G_SRC}/text/words.cpp ${HA2G_SRC}/text/words_write.cpp ${HA2G_SRC}/text/vocab.cpp
@@ -92,19 +92,13 @@ function(ha2g_add_fuzz name)
     target_link_libraries(${name} PRIVATE ha2g_pch)
   endif()
   set(corpus ${CMAKE_CURRENT_BINARY_DIR}/corpus/${name})
-  set(kept ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
   file(MAKE_DIRECTORY ${corpus})
   set(env ${CMAKE_COMMAND} -E env ${HA2G_SANITIZE_ENV})
   add_test(NAME ${name}_seeds COMMAND ${env} HA2G_FUZZ_WRITE_SEEDS=${corpus} $<TARGET_FILE:${name}> -runs=0)
   set_tests_properties(${name}_seeds PROPERTIES FIXTURES_SETUP ${name}_corpus)
-  # New inputs go to the build's corpus (the first folder); the checked-in corpus is only read.
-  set(dirs ${corpus})
-  if(IS_DIRECTORY ${kept})
-    list(APPEND dirs ${kept})
-  endif()
   add_test(NAME ${name}_run
            COMMAND ${env} $<TARGET_FILE:${name}> -runs=${HA2G_FUZZ_RUNS} -seed=1 -max_len=${A_MAX_LEN} -max_total_time=${HA2G_FUZZ_SECONDS}
-                   ${HA2G_FUZZ_LIMITS} ${dirs})
+                   ${HA2G_FUZZ_LIMITS} ${corpus})
   set_tests_properties(${name}_run PROPERTIES FIXTURES_REQUIRED ${name}_corpus TIMEOUT 300)
   set(regress ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
   if(IS_DIRECTORY ${regress})

@@ -15,6 +15,9 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
         "\"video\": \"v\", \"speaker\": \"s\"}\n"
         "{\"name\": \"c2\", \"audio\": \"../elsewhere/c2.wav\", \"keypoints\": \"/abs/c2.npy\", \"fps\": 15, "
         "\"words\": [[\"hello\", 0.1, 0.4], [\"world\", 0.5, 0.9]]}\n\n"},
+       {"transcripts.jsonl",  // --words-from asr|align: no words, a transcript file or text
+        "{\"name\": \"c3\", \"audio\": \"c3.wav\", \"keypoints\": \"c3.npy\", \"fps\": 30, \"transcript\": \"c3.txt\"}\n"
+        "{\"name\": \"c4\", \"audio\": \"c4.wav\", \"keypoints\": \"c4.npy\", \"fps\": 30, \"transcript\": \"hello world\"}\n"},
        {"bad.jsonl", "{\"name\": \"x\"}\nnot json\n"}});
   return 0;
 }

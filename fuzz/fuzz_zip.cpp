@@ -46,10 +46,7 @@ ha2g::fuzz::Seeds make_seeds() {
 
 }  // namespace
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  ha2g::fuzz::write_seeds_if_asked(make_seeds());
-  return 0;
-}
+HA2G_FUZZ_SEEDS(make_seeds)
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   // The production limits: only the pickle's own budget bounds what a small archive may cost.

@@ -27,6 +27,13 @@ inline void write_seeds_if_asked(const Seeds& seeds) {
   std::exit(0);
 }
 
+// A target's LLVMFuzzerInitialize: writes the seeds `make()` gives when HA2G_FUZZ_WRITE_SEEDS asks (and exits).
+#define HA2G_FUZZ_SEEDS(make)                                   \
+  extern "C" int LLVMFuzzerInitialize(int*, char***) {          \
+    ha2g::fuzz::write_seeds_if_asked(make());                   \
+    return 0;                                                   \
+  }
+
 // For readers that take a path: `data` written to a scratch file of this process (reused by every run;
 // the folder is removed at exit).
 inline std::string scratch_file(const std::string& tag, const uint8_t* data, size_t size) {
