@@ -47,6 +47,21 @@ TEST(Words, Normalisation) {
   EXPECT_EQ(normalize_word("42"), "");
 }
 
+// A word that normalises to a silence marker is dropped like the marker itself, so what the reader gives
+// reads back the same after writing (fuzz/regressions/fuzz_words/normalises-to-silence-marker.bin).
+TEST(Words, WordsNormalisingToASilenceMarkerAreDropped) {
+  const auto w = parse_words(std::string("0\t0.5\tSP.\n0.5\t0.7\t\0sp\n0.7\t0.9\thello\n", 36), "w.tsv", {});
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0].word, "hello");
+  for (WordFormat f : {WordFormat::kJson, WordFormat::kTsv}) {
+    WordWriteOptions o;
+    o.format = f;
+    WordReadOptions r;
+    r.format = f;
+    EXPECT_EQ(parse_words(format_words(w, o), "back", r).size(), w.size());
+  }
+}
+
 TEST(Words, TextGridShortFormatFallsBackToFirstIntervalTier) {
   std::vector<Word> w = parse_words(kShortTg, "a.TextGrid");
   ASSERT_EQ(w.size(), 2u);

@@ -475,7 +475,9 @@ std::vector<Word> parse_words(const std::string& text, const std::string& source
     if (trim(w.word).empty() || is_silence_marker(w.word)) continue;
     if (o.normalize) {
       w.word = normalize_word(w.word);
-      if (w.word.empty()) continue;
+      // Again after normalising: "SP." or "\0sp" become "sp", which this reader drops when it reads the
+      // words back (found by fuzz_words' write/read round trip).
+      if (w.word.empty() || is_silence_marker(w.word)) continue;
     }
     out.push_back(std::move(w));
   }
