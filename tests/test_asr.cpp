@@ -142,6 +142,8 @@ TEST(AsrOptions, BadSettingsAreOneLineErrors) {
   // The settings file goes through the configs' YAML guard: aliases refused, size bounded (both were read).
   std::ofstream(d + "/alias.yml") << "beam: &b 1e-40\nwbeam: *b\n";
   EXPECT_THROW(asr::load_asr_options(d + "/alias.yml"), Error);
+  std::ofstream(d + "/key.yml") << "{[]: 1}\n";  // a key that is a list
+  EXPECT_THROW(asr::load_asr_options(d + "/key.yml"), Error);
   std::ofstream(d + "/big.yml") << "# " << std::string(size_t(2) << 20, 'x') << "\n";
   EXPECT_THROW(asr::load_asr_options(d + "/big.yml"), Error);
   asr::AsrOptions o;

@@ -376,6 +376,12 @@ TEST(YamlConfig, LeadingFlowIndicatorDoesNotHang) {
 
 // Found by fuzz_config: a string value that is not UTF-8 (`name: "\xe9"`) was accepted, and writing the
 // config back (config.yml of a run, a model file's metadata) threw an uncaught JSON exception.
+// Found by fuzz_config: a key that is a list threw yaml-cpp's own exception, which ended `ha2g train`.
+TEST(YamlConfig, KeyThatIsAListIsAnError) {
+  EXPECT_THROW(parse_model_config("{[]}", "k.yml"), Error);
+  EXPECT_THROW(parse_model_config("? [a, b]\n: 3\n", "k.yml"), Error);
+}
+
 TEST(YamlConfig, StringsMustBeUtf8) {
   std::string r = run_bounded([] { (void)config_to_yaml(parse_model_config("name: t\xe9\xe9\n", "u.yml")); }, uint64_t(1) << 30, 20);
   EXPECT_ERROR_HAS(r, "UTF-8");

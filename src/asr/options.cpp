@@ -108,7 +108,7 @@ AsrOptions load_asr_options(const std::string& path) {
   if (root.IsNull()) return o;
   require(root.IsMap(), path, "expected a mapping of asr settings");
   for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = yaml_key(kv.first, path);
     const auto mark = kv.first.Mark();
     const std::string where = path + (mark.line >= 0 ? ":" + std::to_string(mark.line + 1) : "");
     require(kv.second.IsScalar() || kv.second.IsNull(), where, "key '" + key + "': expected a single value");

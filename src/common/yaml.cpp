@@ -55,4 +55,10 @@ YAML::Node load_yaml_guarded(const std::string& text, const std::string& source)
   }
 }
 
+std::string yaml_key(const YAML::Node& key, const std::string& source) {
+  if (!key.IsScalar())
+    fail(source, "line " + std::to_string(key.Mark().line + 1) + ": a key must be a plain name, not a list or map");
+  return key.Scalar();
+}
+
 }  // namespace ha2g

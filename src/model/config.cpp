@@ -159,7 +159,7 @@ bool is_group(const std::string& group) {
 template <class C>
 void apply_yaml_map(C& cfg, const YAML::Node& root, const std::string& source, const std::string& prefix) {
   for (const auto& kv : root) {
-    const std::string key = prefix + kv.first.as<std::string>();
+    const std::string key = prefix + yaml_key(kv.first, source);
     if (prefix.empty() && is_group<C>(key)) {
       if (kv.second.IsNull()) continue;
       if (!kv.second.IsMap()) fail(source, "key '" + key + "'" + yaml_mark(kv.second) + ": expected a map of switches");
