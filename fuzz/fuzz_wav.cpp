@@ -45,9 +45,8 @@ HA2G_FUZZ_SEEDS(make_seeds)
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
-    ha2g::AudioLimits lim;  // the production limits, and a frame cap that keeps each run small
-    lim.max_frames = 1 << 20;
-    ha2g::Audio a = ha2g::decode_audio(std::string(reinterpret_cast<const char*>(data), size), "fuzz.wav", lim);
+    // The production limits (AudioLimits' defaults), and a frame cap that keeps each run small.
+    ha2g::Audio a = ha2g::decode_audio(std::string(reinterpret_cast<const char*>(data), size), "fuzz.wav", 1 << 20);
     if (a.channels > 1) (void)ha2g::downmix_mean(a);
   } catch (const ha2g::Error&) {
   }

@@ -140,13 +140,13 @@ TEST(Wav, LongAudioAndHugeSamplesAreRefused) {
   refused(five_hours, "long.wav", "too long");
   AudioLimits six_hours;
   six_hours.max_seconds = 6 * 3600;
-  EXPECT_EQ(decode_audio(five_hours, "long.wav", six_hours).frames(), 5 * 3600);
+  EXPECT_EQ(decode_audio(five_hours, "long.wav", int64_t(1) << 28, six_hours).frames(), 5 * 3600);
   float big[2] = {0.25f, 1e17f};
   refused(wav_bytes(3, 1, 16000, 32, std::string(reinterpret_cast<const char*>(big), sizeof(big))), "huge.wav",
           "magnitude");
   AudioLimits mono;
   mono.max_channels = 1;
-  EXPECT_THROW(decode_audio(wav_bytes(1, 2, 16000, 16, std::string(8, '\0')), "stereo.wav", mono), Error);
+  EXPECT_THROW(decode_audio(wav_bytes(1, 2, 16000, 16, std::string(8, '\0')), "stereo.wav", int64_t(1) << 28, mono), Error);
 }
 
 TEST(Wav, SharedFilesLoad) {

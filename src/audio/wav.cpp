@@ -46,18 +46,19 @@ sf_count_t mem_write(const void*, sf_count_t, void*) { return 0; }
 sf_count_t mem_tell(void* u) { return static_cast<MemStream*>(u)->pos; }
 
 // Reads every frame of an opened file, validating what the header claims against what is really there.
-Audio read_all(SNDFILE* f, const SF_INFO& info, const std::string& where, const AudioLimits& lim) {
+Audio read_all(SNDFILE* f, const SF_INFO& info, const std::string& where, int64_t frame_limit,
+               const AudioLimits& lim) {
   require(info.channels >= 1 && info.channels <= lim.max_channels, where,
           "unsupported channel count " + std::to_string(info.channels) + " (limit " + std::to_string(lim.max_channels) + ")");
   require(info.samplerate >= 1 && info.samplerate <= 1000000, where,
           "unsupported sample rate " + std::to_string(info.samplerate));
   require(info.frames >= 0, where, "invalid frame count");
   const int64_t max_frames =
-      std::min<int64_t>(lim.max_frames, int64_t(std::min(lim.max_seconds * info.samplerate, 9e18)));
+      std::min<int64_t>(frame_limit, int64_t(std::min(lim.max_seconds * info.samplerate, 9e18)));
   auto too_long = [&](int64_t frames) {
     return "too long: " + std::to_string(frames) + " frames = " + std::to_string(int64_t(double(frames) / info.samplerate)) +
            " s at " + std::to_string(info.samplerate) + " Hz (limit " + std::to_string(int64_t(lim.max_seconds)) + " s, " +
-           std::to_string(lim.max_frames) + " frames)";
+           std::to_string(frame_limit) + " frames)";
   };
   require(info.frames <= max_frames, where, too_long(info.frames));
   Audio a;
@@ -88,23 +89,24 @@ Audio read_all(SNDFILE* f, const SF_INFO& info, const std::string& where, const 
 
 }  // namespace
 
-Audio load_audio(const std::string& path, const AudioLimits& limits) {
+Audio load_audio(const std::string& path, int64_t max_frames, const AudioLimits& limits) {
   std::error_code ec;
   require(std::filesystem::exists(path, ec), path, "no such file");
   require(!std::filesystem::is_directory(path, ec), path, "is a directory, not an audio file");
   SF_INFO info{};
   SndPtr f(sf_open(path.c_str(), SFM_READ, &info));
   if (!f) fail(path, std::string("cannot read audio: ") + sf_strerror(nullptr));
-  return read_all(f.get(), info, path, limits);
+  return read_all(f.get(), info, path, max_frames, limits);
 }
 
-Audio decode_audio(const std::string& bytes, const std::string& source, const AudioLimits& limits) {
+Audio decode_audio(const std::string& bytes, const std::string& source, int64_t max_frames,
+                   const AudioLimits& limits) {
   MemStream m{bytes.data(), sf_count_t(bytes.size()), 0};
   SF_VIRTUAL_IO io{mem_len, mem_seek, mem_read, mem_write, mem_tell};
   SF_INFO info{};
   SndPtr f(sf_open_virtual(&io, SFM_READ, &info, &m));
   if (!f) fail(source, std::string("cannot read audio: ") + sf_strerror(nullptr));
-  return read_all(f.get(), info, source, limits);
+  return read_all(f.get(), info, source, max_frames, limits);
 }
 
 std::vector<float> downmix_mean(const Audio& a) {

@@ -23,16 +23,16 @@ struct Audio {
 struct AudioLimits {
   double max_seconds = 4 * 3600;       // longer audio is refused
   int max_channels = 64;
-  int64_t max_frames = int64_t(1) << 32;
   float max_abs_sample = 1e6f;         // |sample| above this is refused (an unscaled int32 would be 2^31)
 };
 
 // Decodes `path` with libsndfile. Error naming the file when it is missing, not audio, truncated,
-// has 0 samples, an absurd rate, NaN/infinite samples, or is beyond `limits`.
-Audio load_audio(const std::string& path, const AudioLimits& limits = {});
+// has 0 samples, an absurd rate, NaN/infinite samples, more than `max_frames` frames, or is beyond `limits`.
+Audio load_audio(const std::string& path, int64_t max_frames = int64_t(1) << 32, const AudioLimits& limits = {});
 
 // Same for an in-memory file image (used by tests and the fuzz target); `source` names it in errors.
-Audio decode_audio(const std::string& bytes, const std::string& source, const AudioLimits& limits = {});
+Audio decode_audio(const std::string& bytes, const std::string& source, int64_t max_frames = int64_t(1) << 28,
+                   const AudioLimits& limits = {});
 
 // Mono by the mean over channels, in float32 as librosa.to_mono does (channel 0 + channel 1 + ...
 // accumulated in float32, then divided by the channel count in float32).
