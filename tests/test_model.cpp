@@ -473,16 +473,22 @@ TEST(ModelFile, BadFilesAreErrors) {
   // Not our format.
   save_safetensors(dir + "/x.safetensors", {{"a", torch::zeros({1})}}, {{"format", "other"}});
   EXPECT_NE(error_of([&] { load_model_file(dir + "/x.safetensors"); }).find("ha2g-model"), std::string::npos);
+  // The files below are crafted with a fresh content digest, so each reaches the check it is for; this one
+  // is changed behind its digest's back.
+  auto meta0 = tf.metadata;
+  meta0["source"] = "edited";
+  save_safetensors(dir + "/edited.ha2g", tf.tensors, meta0);
+  EXPECT_NE(error_of([&] { load_model_file(dir + "/edited.ha2g"); }).find("digest"), std::string::npos);
   // A NaN weight is named.
   auto t = tf.tensors;
   t["g2.out.2.bias"] = t["g2.out.2.bias"].clone();
   t["g2.out.2.bias"][0] = NAN;
-  save_safetensors(dir + "/nan.ha2g", t, tf.metadata);
+  save_safetensors(dir + "/nan.ha2g", t, tf.metadata, /*digest=*/true);
   EXPECT_NE(error_of([&] { load_model_file(dir + "/nan.ha2g"); }).find("g2.out.2.bias"), std::string::npos);
   // A missing tensor is named.
   t = tf.tensors;
   t.erase("audio.feat_extractor.bn1.running_var");
-  save_safetensors(dir + "/miss.ha2g", t, tf.metadata);
+  save_safetensors(dir + "/miss.ha2g", t, tf.metadata, /*digest=*/true);
   EXPECT_NE(error_of([&] { load_model_file(dir + "/miss.ha2g"); }).find("audio.feat_extractor.bn1.running_var"),
             std::string::npos);
   // Config of another size than the tensors.
@@ -490,20 +496,20 @@ TEST(ModelFile, BadFilesAreErrors) {
   auto cj = nlohmann::json::parse(meta["config"]);
   cj["hidden_size"] = 20;
   meta["config"] = cj.dump();
-  save_safetensors(dir + "/cfg.ha2g", tf.tensors, meta);
+  save_safetensors(dir + "/cfg.ha2g", tf.tensors, meta, /*digest=*/true);
   EXPECT_NE(error_of([&] { load_model_file(dir + "/cfg.ha2g"); }).find("shape mismatch"), std::string::npos);
   // Newer version, broken JSON, vocabulary size mismatch.
   meta = tf.metadata;
   meta["version"] = "99";
-  save_safetensors(dir + "/v.ha2g", tf.tensors, meta);
+  save_safetensors(dir + "/v.ha2g", tf.tensors, meta, /*digest=*/true);
   EXPECT_NE(error_of([&] { load_model_file(dir + "/v.ha2g"); }).find("version"), std::string::npos);
   meta = tf.metadata;
   meta["config"] = "{not json";
-  save_safetensors(dir + "/j.ha2g", tf.tensors, meta);
+  save_safetensors(dir + "/j.ha2g", tf.tensors, meta, /*digest=*/true);
   EXPECT_NE(error_of([&] { load_model_file(dir + "/j.ha2g"); }).find("config"), std::string::npos);
   meta = tf.metadata;
   meta["words"] = "[\"a\"]";
-  save_safetensors(dir + "/w.ha2g", tf.tensors, meta);
+  save_safetensors(dir + "/w.ha2g", tf.tensors, meta, /*digest=*/true);
   EXPECT_NE(error_of([&] { load_model_file(dir + "/w.ha2g"); }).find("vocabulary"), std::string::npos);
 }
 
