@@ -35,7 +35,8 @@ run_one() {
   rm -rf "$new"
   mkdir -p "$seeds" "$long" "$new" "$found"
   HA2G_FUZZ_WRITE_SEEDS=$seeds "$bin" -runs=0 >/dev/null 2>&1
-  local log=build-fuzz/fuzz-long-$t.log
+  local log=build-fuzz/fuzz-long-$t.log stamp=build-fuzz/fuzz-long-$t.start
+  touch "$stamp"  # findings of this run are the files newer than this (older ones may still lie there)
   echo "fuzz_long: $t for $minutes min (log $log)"
   set +e
   nice -n 10 "$bin" -max_total_time=$((minutes * 60)) -rss_limit_mb=2048 -timeout=10 -max_len="$(max_len "$t")" \
@@ -53,7 +54,7 @@ run_one() {
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   local n=0
   for f in "$found"/crash-* "$found"/oom-* "$found"/timeout-* "$found"/leak-*; do
-    [ -e "$f" ] || continue
+    [ -e "$f" ] && [ "$f" -nt "$stamp" ] || continue
     case "$f" in *.min) continue ;; esac
     n=$((n + 1))
     nice -n 10 "$bin" -minimize_crash=1 -runs=20000 -rss_limit_mb=2048 -timeout=10 -exact_artifact_path="$f.min" "$f" >/dev/null 2>&1 || true
