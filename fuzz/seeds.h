@@ -27,13 +27,6 @@ inline void write_seeds_if_asked(const Seeds& seeds) {
   std::exit(0);
 }
 
-// A target's LLVMFuzzerInitialize: writes the seeds `make()` gives when HA2G_FUZZ_WRITE_SEEDS asks (and exits).
-#define HA2G_FUZZ_SEEDS(make)                                   \
-  extern "C" int LLVMFuzzerInitialize(int*, char***) {          \
-    ha2g::fuzz::write_seeds_if_asked(make());                   \
-    return 0;                                                   \
-  }
-
 // For readers that take a path: `data` written to a scratch file of this process (reused by every run;
 // the folder is removed at exit).
 inline std::string scratch_file(const std::string& tag, const uint8_t* data, size_t size) {
@@ -57,3 +50,10 @@ inline std::string scratch_file(const std::string& tag, const uint8_t* data, siz
 }
 
 }  // namespace ha2g::fuzz
+
+// Defines LLVMFuzzerInitialize so that the target writes the seeds `make()` returns when asked.
+#define HA2G_FUZZ_SEEDS(make)                            \
+  extern "C" int LLVMFuzzerInitialize(int*, char***) {   \
+    ha2g::fuzz::write_seeds_if_asked(make());            \
+    return 0;                                            \
+  }
