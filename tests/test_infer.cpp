@@ -164,6 +164,57 @@ TEST(InferGenerate, CrossFadeJoinsChunks) {
   EXPECT_TRUE(torch::equal(r.normalized.slice(0, 0, 30), raw[0].slice(0, 0, 30)));
 }
 
+// The streaming callback (GenerateOptions::on_frames): in order, no gaps or overlap, one block per chunk,
+// only final frames (the cross-fade has happened), together exactly the result — trimmed or not, for
+// short padded input and long input alike; a throwing callback abandons the generation.
+TEST(InferGenerate, FrameCallbackDeliversFinalFramesPerChunk) {
+  HA2GModel m = tiny_model();
+  for (const auto& [seconds, trim] : std::vector<std::pair<double, bool>>{{6.5, true}, {4.27, false}, {0.4, true},
+                                                                          {2.2, true}}) {
+    GenerateOptions o;
+    o.speaker = 1;
+    o.seed = 4;
+    o.trim_to_audio = trim;
+    auto x = speechlike(int64_t(seconds * 16000));
+    torch::Tensor ref;
+    if (seconds == 6.5) ref = generate_from_audio(m, x, o).normalized;
+    std::vector<FrameBlock> blocks;
+    o.on_frames = [&](const FrameBlock& b) { blocks.push_back(b); };
+    auto r = generate_from_audio(m, x, o);
+    SCOPED_TRACE(std::to_string(seconds) + " s, trim " + std::to_string(trim));
+    if (ref.defined()) ASSERT_TRUE(torch::equal(r.normalized, ref)) << "the callback must not change the result";
+    ASSERT_EQ(int64_t(blocks.size()), r.plan.n_chunks) << "one block per chunk";
+    int64_t next = 0;
+    for (size_t i = 0; i < blocks.size(); ++i) {
+      const FrameBlock& b = blocks[i];
+      EXPECT_EQ(b.first, next);
+      EXPECT_EQ(b.chunk, int64_t(i));
+      EXPECT_EQ(b.n_chunks, r.plan.n_chunks);
+      EXPECT_EQ(b.total_frames, r.normalized.size(0));
+      EXPECT_EQ(b.speaker, r.speaker);
+      ASSERT_GE(b.normalized.size(0), 1);
+      // Final: equal to the result's frames (the blended ones included), not the raw chunk output.
+      EXPECT_TRUE(torch::equal(b.normalized, r.normalized.narrow(0, b.first, b.normalized.size(0))));
+      if (i + 1 < blocks.size()) EXPECT_EQ(b.normalized.size(0), 30);
+      next += b.normalized.size(0);
+    }
+    EXPECT_EQ(next, r.normalized.size(0));
+    const torch::Tensor before = r.normalized.clone();
+    blocks.front().normalized.add_(1.0);  // the receiver owns its copy
+    EXPECT_TRUE(torch::equal(r.normalized, before));
+  }
+  // Abandoning: the exception reaches the caller after the first chunk, nothing more is generated.
+  GenerateOptions o;
+  o.speaker = 1;
+  int calls = 0;
+  o.on_frames = [&](const FrameBlock&) {
+    ++calls;
+    throw std::runtime_error("client gone");
+  };
+  EXPECT_THROW(generate_from_audio(m, speechlike(16000 * 8), o), std::runtime_error);
+  EXPECT_EQ(calls, 1);
+}
+
 TEST(InferGenerate, BadInputsAreClearErrors) {
   HA2GModel m = tiny_model();
   GenerateOptions o;

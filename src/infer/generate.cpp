@@ -134,6 +134,9 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
     policy.generator = &gen;
     policy.quirks = &opt.quirks;
     Progress bar("generate", plan.n_chunks, opt.progress);
+    // Frames [0, emitted) went to opt.on_frames; the output ends at `limit` once trimmed.
+    const int64_t limit = opt.trim_to_audio ? plan.audio_frames : plan.total_frames;
+    int64_t emitted = 0;
 
     for (int64_t i = 0; i < plan.n_chunks; ++i) {
       // 70-frame slice; past the end of the input it is padded with silence (the spectrogram's floor).
@@ -180,6 +183,25 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
       } else {
         result.narrow(0, 0, n_poses).copy_(o);
       }
+      if (opt.on_frames) {
+        // Everything before this chunk's last n_pre frames is final (the next chunk blends those).
+        const bool last = i + 1 == plan.n_chunks;
+        const int64_t end = std::min(limit, last ? plan.total_frames : base + n_poses - n_pre);
+        if (end > emitted) {
+          FrameBlock b;
+          b.first = emitted;
+          {
+            torch::InferenceMode off(false);  // a normal tensor: the receiver may keep and modify it
+            b.normalized = result.narrow(0, emitted, end - emitted).clone();
+          }
+          b.chunk = i;
+          b.n_chunks = plan.n_chunks;
+          b.total_frames = limit;
+          b.speaker = speaker;
+          emitted = end;
+          opt.on_frames(b);
+        }
+      }
       bar.step();
     }
     bar.finish();
@@ -212,12 +234,23 @@ GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& s
     spec = log_mel_db_blockwise(samples_16k.data(), n, mo);
   }
   GenerateOptions o = opt;
+  const double fps = double(cfg.motion_resampling_framerate);
+  const int64_t real_frames = std::max<int64_t>(1, int64_t(std::ceil(double(n_real) / kRate * fps - 1e-9)));
+  if (opt.on_frames && opt.trim_to_audio) {
+    // Padded short input: the spectrogram pass trims to the padded length; cut the blocks to the real one.
+    o.on_frames = [&opt, real_frames](const FrameBlock& b) {
+      if (b.first >= real_frames) return;
+      FrameBlock c = b;
+      c.total_frames = std::min(b.total_frames, real_frames);
+      if (b.first + b.normalized.size(0) > real_frames)
+        c.normalized = b.normalized.narrow(0, 0, real_frames - b.first);
+      opt.on_frames(c);
+    };
+  }
   GenerateResult r = generate_from_spectrogram(model, spec, n, kRate, o);
   r.audio_seconds = double(n_real) / kRate;
   if (opt.trim_to_audio) {
-    const double fps = double(cfg.motion_resampling_framerate);
-    int64_t frames = std::clamp<int64_t>(int64_t(std::ceil(double(n_real) / kRate * fps - 1e-9)), 1,
-                                         r.normalized.size(0));
+    const int64_t frames = std::min(real_frames, r.normalized.size(0));
     r.normalized = r.normalized.narrow(0, 0, frames).clone();
     r.plan.audio_frames = frames;
   }

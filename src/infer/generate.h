@@ -49,6 +49,23 @@ std::vector<int64_t> chunk_word_slots(const std::vector<Word>& words,
                                       const std::function<int64_t(const std::string&)>& index_of, int64_t chunk,
                                       const ChunkGeometry& g);
 
+// Frames that are final, handed over as soon as the chunk that completes them is generated (streaming).
+// A chunk's last n_pre (4) frames are not final when it is generated: the next chunk cross-fades them, so
+// chunk i (of N) delivers frames [30·i, 30·i + 30) and the last chunk everything up to the end. Blocks come
+// in order, without gaps or overlap; concatenated they equal GenerateResult::normalized exactly (trimmed
+// the same way), so a client can play them while the rest is generated.
+struct FrameBlock {
+  int64_t first = 0;          // index of the block's first frame in the whole output
+  torch::Tensor normalized;   // (n, pose_dim) CPU float32, n ≥ 1; the same values as the final result
+  int64_t chunk = 0;          // the chunk whose generation completed these frames (0-based)
+  int64_t n_chunks = 0;
+  int64_t total_frames = 0;   // frames of the whole output (after trimming)
+  int64_t speaker = 0;        // the speaker id in use (after a random draw)
+};
+// Called on the generating thread between chunks. May throw to abandon the generation (e.g. the client
+// of a stream has gone away): the exception propagates out of generate_*() and no result is returned.
+using FrameCallback = std::function<void(const FrameBlock&)>;
+
 struct GenerateOptions {
   // Speaker (style) id into the model's speaker vocabulary; < 0 = random. With quirks.speaker0_random
   // (published) 0 also means random and a random draw is uniform over 0..n−1 like the published
@@ -64,6 +81,7 @@ struct GenerateOptions {
   // (or zeros when quirks.eps_in_eval is off).
   torch::Tensor eps;
   bool progress = false;
+  FrameCallback on_frames;        // optional: final frames per chunk as they are generated (FrameBlock)
 };
 
 // Per-chunk view for parity checks and debugging.
