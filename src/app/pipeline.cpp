@@ -10,6 +10,8 @@
 
 #include "common/atomic_file.h"
 #include "common/error.h"
+#include "app/words.h"
+#include "audio/features.h"
 #include "common/runtime.h"
 #include "render/bvh.h"
 #include "render/video.h"
@@ -70,19 +72,57 @@ std::vector<std::string> parse_formats(const std::string& list) {
   return out;
 }
 
+namespace {
+void summarize(PipelineReport& rep, std::chrono::steady_clock::time_point t0) {
+  const GenerateResult& r = rep.result;
+  rep.total_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%.1f s of speech -> %lld frames in %.2f s (%.1fx real time; %.2f s with outputs)",
+                r.audio_seconds, (long long)r.normalized.size(0), r.compute_seconds,
+                r.audio_seconds / std::max(r.compute_seconds, 1e-9), rep.total_seconds);
+  rep.summary = buf;
+}
+
+void warn(PipelineReport& rep, const std::string& w) {
+  std::fprintf(stderr, "warning: %s\n", w.c_str());
+  rep.warnings.push_back(w);
+}
+}  // namespace
+
+PipelineModel load_pipeline_model(const std::string& path, const std::string& device) {
+  PipelineModel pm;
+  pm.path = path.empty() ? default_model_path() : path;
+  pm.device = device;
+  pm.loaded = load_model_file(pm.path, parse_device(device));
+  pm.loaded.model->eval();
+  return pm;
+}
+
 PipelineReport run_pipeline(const std::vector<float>& samples_16k, const std::vector<Word>& words,
                             const nlohmann::json& audio_info, const PipelineOptions& opt) {
   const auto t0 = std::chrono::steady_clock::now();
+  require(!samples_16k.empty(), "audio", "no samples");
+  // Fail on an unwritable output folder or a bad format before loading the model.
+  ensure_dir(opt.out_dir);
+  for (const auto& f : opt.formats) parse_formats(f);
+  PipelineReport rep =
+      run_pipeline(load_pipeline_model(opt.model_path, opt.device), samples_16k, words, audio_info, opt);
+  summarize(rep, t0);  // the total includes loading the model
+  return rep;
+}
+
+PipelineReport run_pipeline(const PipelineModel& pm, const std::vector<float>& samples_16k,
+                            const std::vector<Word>& words, const nlohmann::json& audio_info,
+                            const PipelineOptions& opt, const FrameCallback& on_frames) {
+  const auto t0 = std::chrono::steady_clock::now();
   PipelineReport rep;
   require(!samples_16k.empty(), "audio", "no samples");
-  // Fail on an unwritable output folder before any work.
   ensure_dir(opt.out_dir);
   for (const auto& f : opt.formats) parse_formats(f);
 
-  const std::string model_path = opt.model_path.empty() ? default_model_path() : opt.model_path;
-  const torch::Device device = parse_device(opt.device);
-  LoadedModel lm = load_model_file(model_path, device);
-  lm.model->eval();
+  const std::string& model_path = pm.path;
+  const LoadedModel& lm = pm.loaded;
+  HA2GModel model = lm.model;  // a handle to the same module
   ModelConfig cfg = lm.config;
   for (const auto& q : opt.quirk_overrides) apply_config_override(cfg, "quirks." + q, "--quirk");
   const Skeleton& sk = config_skeleton(cfg);
@@ -93,23 +133,25 @@ PipelineReport run_pipeline(const std::vector<float>& samples_16k, const std::ve
   g.seed = opt.seed;
   g.trim_to_audio = opt.trim_to_audio;
   g.progress = opt.progress;
+  g.on_frames = on_frames;
   if (!opt.seed_poses_path.empty()) g.seed_poses = load_seed_poses(opt.seed_poses_path, sk, cfg.n_pre_poses);
   const int sample_rate = model_mel_options(cfg).sample_rate;  // the model's audio front-end rate
   const double duration = double(samples_16k.size()) / sample_rate;
   for (const auto& w : words) {
     if (w.start >= duration) {
       // Words past the end of the audio cannot land in any window; say so once and carry on.
-      std::fprintf(stderr, "warning: words: '%s' starts at %.2f s, after the end of the audio (%.2f s); ignored\n",
-                   w.word.c_str(), w.start, duration);
+      char b[512];
+      std::snprintf(b, sizeof b, "words: '%s' starts at %.2f s, after the end of the audio (%.2f s); ignored",
+                    w.word.c_str(), w.start, duration);
+      warn(rep, b);
       break;
     }
   }
   g.words = words;
   g.word_index = make_word_index(lm.info.words);
-  if (!words.empty() && lm.info.words.empty())
-    std::fprintf(stderr, "warning: the model has no word vocabulary; the transcript is not used\n");
+  if (!words.empty() && lm.info.words.empty()) warn(rep, "the model has no word vocabulary; the transcript is not used");
 
-  rep.result = generate_from_audio(lm.model, samples_16k, g);
+  rep.result = generate_from_audio(model, samples_16k, g);
   const GenerateResult& r = rep.result;
 
   Motion m = motion_from_normalized(r.normalized, sk, double(cfg.motion_resampling_framerate), opt.bone_lengths);
@@ -132,42 +174,47 @@ PipelineReport run_pipeline(const std::vector<float>& samples_16k, const std::ve
                         {"trim_to_audio", opt.trim_to_audio},
                         {"bone_lengths", bone_lengths_name(opt.bone_lengths)},
                         {"n_words", words.size()},
-                        {"device", opt.device},
+                        {"device", pm.device},
                         {"quirks", quirks}};
   if (!opt.words_info.is_null()) m.info["settings"]["words"] = opt.words_info;
   m.info["audio"] = audio_info;
   m.info["audio"]["seconds"] = duration;
 
-  const std::string base = (std::filesystem::path(opt.out_dir) / "gestures").string();
-  if (has_format(opt.formats, "json")) {
-    write_motion_json(base + ".json", m);
-    rep.written.push_back(base + ".json");
-  }
-  if (has_format(opt.formats, "npy")) {
-    write_motion_npy(base + ".npy", m);
-    rep.written.push_back(base + ".npy");
-  }
-  if (has_format(opt.formats, "bvh")) {
-    write_bvh(base + ".bvh", m);
-    rep.written.push_back(base + ".bvh");
-  }
-  if (has_format(opt.formats, "mp4")) {
+  for (const char* f : {"json", "npy", "bvh", "mp4"})
+    if (has_format(opt.formats, f)) rep.written.push_back(write_pipeline_output(f, opt.out_dir, m, samples_16k, opt));
+  summarize(rep, t0);
+  return rep;
+}
+
+std::string write_pipeline_output(const std::string& format, const std::string& out_dir, const Motion& m,
+                                  const std::vector<float>& samples_16k, const PipelineOptions& opt) {
+  const std::string path = (std::filesystem::path(out_dir) / ("gestures." + format)).string();
+  if (format == "json") {
+    write_motion_json(path, m);
+  } else if (format == "npy") {
+    write_motion_npy(path, m);
+  } else if (format == "bvh") {
+    write_bvh(path, m);
+  } else if (format == "mp4") {
     DrawOptions d;
     d.width = opt.width;
     d.height = opt.height;
     VideoOptions v;
     v.codec = opt.codec;
-    render_video(base + ".mp4", {&m}, {"HA2G"}, sample_rate,
+    // samples_16k is at the models' front-end rate (MelOptions' default, 16 kHz).
+    render_video(path, {&m}, {"HA2G"}, MelOptions{}.sample_rate,
                  audio_from_buffer(samples_16k.data(), int64_t(samples_16k.size())), d, v, opt.progress);
-    rep.written.push_back(base + ".mp4");
+  } else {
+    fail("--formats", "unknown format '" + format + "' (expected json, npy, bvh, mp4)");
   }
-  rep.total_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  char buf[256];
-  std::snprintf(buf, sizeof buf, "%.1f s of speech -> %lld frames in %.2f s (%.1fx real time; %.2f s with outputs)",
-                r.audio_seconds, (long long)r.normalized.size(0), r.compute_seconds,
-                r.audio_seconds / std::max(r.compute_seconds, 1e-9), rep.total_seconds);
-  rep.summary = buf;
-  return rep;
+  return path;
+}
+
+SpokenText speak_for_pipeline(const std::string& text, const SpeechOptions& o) {
+  SpokenText s;
+  s.speech = speak(text, o, 16000);
+  s.words = known_words(s.speech.words, "tts").words;
+  return s;
 }
 
 }  // namespace ha2g

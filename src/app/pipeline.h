@@ -8,6 +8,7 @@
 #include "infer/generate.h"
 #include "modelfile/model_file.h"
 #include "render/motion.h"
+#include "text/tts.h"
 
 namespace ha2g {
 
@@ -36,6 +37,7 @@ struct PipelineReport {
   std::vector<std::string> written;  // paths, in order
   double total_seconds = 0;
   std::string summary;               // "12.0 s of speech → 180 frames in 0.9 s (13.3× real time)"
+  std::vector<std::string> warnings; // also printed on stderr
 };
 
 // Loads the model, generates from 16 kHz mono samples (with optional words), writes the outputs.
@@ -43,5 +45,35 @@ struct PipelineReport {
 // any work. Error (one line) on any problem.
 PipelineReport run_pipeline(const std::vector<float>& samples_16k, const std::vector<Word>& words,
                             const nlohmann::json& audio_info, const PipelineOptions& opt);
+
+// A model loaded once and reused for many runs (the server shares one between its workers: generation
+// only reads it). `path` empty = default_model_path().
+struct PipelineModel {
+  std::string path;
+  std::string device = "cpu";
+  LoadedModel loaded;  // eval mode, on `device`
+};
+PipelineModel load_pipeline_model(const std::string& path, const std::string& device = "cpu");
+
+// run_pipeline with a loaded model (opt.model_path and opt.device are not used). `on_frames` (optional)
+// receives the final frames of each 2-s chunk as soon as it is generated (see FrameBlock); it may throw to
+// abandon the run, which then writes nothing. Safe to call from several threads with the same model.
+PipelineReport run_pipeline(const PipelineModel& model, const std::vector<float>& samples_16k,
+                            const std::vector<Word>& words, const nlohmann::json& audio_info,
+                            const PipelineOptions& opt, const FrameCallback& on_frames = {});
+
+// Writes <out_dir>/gestures.<format> (json | npy | bvh | mp4; the video muxes `samples_16k`, 16 kHz mono,
+// with opt's size, codec and progress) and returns its path. What run_pipeline writes per format; the
+// server also uses it to make a download on demand.
+std::string write_pipeline_output(const std::string& format, const std::string& out_dir, const Motion& m,
+                                  const std::vector<float>& samples_16k, const PipelineOptions& opt);
+
+// The input of `say`: `text` spoken by espeak-ng at 16 kHz, and its words normalised as the training
+// transcripts were (normalize_word; words that normalise to nothing are dropped).
+struct SpokenText {
+  Speech speech;
+  std::vector<Word> words;
+};
+SpokenText speak_for_pipeline(const std::string& text, const SpeechOptions& o);
 
 }  // namespace ha2g

@@ -120,12 +120,12 @@ Command say_cmd(
       app.add_option("--rate", so->rate_wpm, "speaking rate, words per minute")->default_val(160);
       add_common(app, *a);
       return [=]() {
-        Speech s = speak(*text, *so, 16000);
+        SpokenText s = speak_for_pipeline(*text, *so);
         ensure_dir(a->p.out_dir);
         const std::string wav = a->p.out_dir + "/speech.wav";
-        write_wav(wav, s.samples, s.sample_rate);
-        std::printf("wrote %s (%.1f s, %zu words)\n", wav.c_str(), s.duration_s(), s.words.size());
-        return finish(*a, s.samples, known_words(s.words, "tts"), {{"file", wav}, {"text", *text}, {"voice", so->voice}});
+        write_wav(wav, s.speech.samples, s.speech.sample_rate);
+        std::printf("wrote %s (%.1f s, %zu words)\n", wav.c_str(), s.speech.duration_s(), s.words.size());
+        return finish(*a, s.speech.samples, known_words(s.speech.words, "tts"), {{"file", wav}, {"text", *text}, {"voice", so->voice}});
       };
     });
 
