@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include <string>
+#include <vector>
 
 namespace ha2g {
 
@@ -11,5 +12,10 @@ torch::Device parse_device(const std::string& name);
 
 // Uses every core for intra-op parallelism (or `n` threads when n > 0).
 void use_all_cores(int n = 0);
+
+// Where files that ship with ha2g (`name` = "models", "web") are looked for, in order: <exe dir>/../<name>,
+// <exe dir>/<name>, <exe dir>/../share/ha2g/<name> (an install), then `source_dir` (the source tree's copy)
+// when not empty.
+std::vector<std::string> data_dirs(const std::string& name, const std::string& source_dir);
 
 }  // namespace ha2g

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "common/error.h"
+#include "common/runtime.h"
 #include "io/safetensors.h"
 #include "model/weights.h"
 #include "skeleton/skeleton.h"
@@ -201,17 +202,9 @@ std::string default_model_path() {
     if (fs::exists(env)) return env;
     tried.push_back(std::string("$HA2G_MODEL=") + env);
   }
-  std::vector<fs::path> dirs;
   std::error_code ec;
-  fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    dirs.push_back(exe.parent_path() / ".." / "models");
-    dirs.push_back(exe.parent_path() / "models");
-    dirs.push_back(exe.parent_path() / ".." / "share" / "ha2g" / "models");
-  }
-  if (std::string(HA2G_SOURCE_MODELS_DIR).size()) dirs.push_back(HA2G_SOURCE_MODELS_DIR);
-  for (const auto& d : dirs) {
-    fs::path p = (d / kName).lexically_normal();
+  for (const auto& d : data_dirs("models", HA2G_SOURCE_MODELS_DIR)) {
+    fs::path p = (fs::path(d) / kName).lexically_normal();
     if (fs::exists(p, ec)) return p.string();
     tried.push_back(p.string());
   }
