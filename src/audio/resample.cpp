@@ -198,8 +198,8 @@ std::vector<float> resample(const float* x, int64_t n, int sr_in, int sr_out, Re
 #include "audio/wav.h"
 
 namespace ha2g {
-std::vector<float> load_audio_16k(const std::string& path, Resampler r, int target_rate) {
-  Audio a = load_audio(path);
+std::vector<float> load_audio_16k(const std::string& path, Resampler r, int target_rate, int64_t max_frames) {
+  Audio a = load_audio(path, max_frames);
   std::vector<float> mono = downmix_mean(a);
   if (a.sample_rate == target_rate) return mono;
   try {

@@ -39,7 +39,8 @@ inline std::vector<float> resample(const std::vector<float>& x, int sr_in, int s
 }  // namespace ha2g
 
 namespace ha2g {
-// librosa.load(path, sr=target, mono=True): decode, downmix by the mean, resample. Error naming the file.
+// librosa.load(path, sr=target, mono=True): decode, downmix by the mean, resample. Error naming the file
+// (also when it has more than `max_frames` frames at its own rate: checked while decoding).
 std::vector<float> load_audio_16k(const std::string& path, Resampler r = Resampler::kResampy022,
-                                  int target_rate = 16000);
+                                  int target_rate = 16000, int64_t max_frames = int64_t(1) << 32);
 }  // namespace ha2g

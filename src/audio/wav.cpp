@@ -86,6 +86,15 @@ Audio load_audio(const std::string& path, int64_t max_frames) {
   return read_all(f.get(), info, path, max_frames);
 }
 
+AudioInfo probe_audio(const std::string& path) {
+  std::error_code ec;
+  require(std::filesystem::is_regular_file(path, ec), path, "no such file");
+  SF_INFO info{};
+  SndPtr f(sf_open(path.c_str(), SFM_READ, &info));
+  if (!f) fail(path, std::string("cannot read audio: ") + sf_strerror(nullptr));
+  return {info.samplerate, info.channels, int64_t(info.frames)};
+}
+
 Audio decode_audio(const std::string& bytes, const std::string& source, int64_t max_frames) {
   MemStream m{bytes.data(), sf_count_t(bytes.size()), 0};
   SF_VIRTUAL_IO io{mem_len, mem_seek, mem_read, mem_write, mem_tell};

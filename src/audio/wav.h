@@ -16,6 +16,15 @@ struct Audio {
   double duration_s() const { return sample_rate > 0 ? double(frames()) / sample_rate : 0.0; }
 };
 
+// What a file's header says, without decoding it: rate, channels and frames (libsndfile's count; a
+// truncated file has fewer). Error naming the file when libsndfile cannot open it as audio.
+struct AudioInfo {
+  int sample_rate = 0, channels = 0;
+  int64_t frames = 0;
+  double duration_s() const { return sample_rate > 0 ? double(frames) / sample_rate : 0.0; }
+};
+AudioInfo probe_audio(const std::string& path);
+
 // Decodes `path` with libsndfile. Error naming the file when it is missing, not audio, truncated,
 // has 0 samples, an absurd rate/channel count, or is larger than `max_frames` frames.
 Audio load_audio(const std::string& path, int64_t max_frames = int64_t(1) << 32);
