@@ -10,11 +10,10 @@
 #include "io/npy.h"
 
 namespace ha2g {
-namespace {
 
 // Writes a float32 tensor as nested JSON arrays, shortest round-trip decimal per value. Streamed so a
 // one-hour motion (≈20 M numbers) never becomes a JSON DOM in memory.
-void write_array(std::ostream& os, const torch::Tensor& t) {
+void write_json_array(std::ostream& os, const torch::Tensor& t) {
   torch::Tensor c = t.to(torch::kFloat32).contiguous();
   const float* p = c.data_ptr<float>();
   const auto sizes = c.sizes().vec();
@@ -43,6 +42,8 @@ void write_array(std::ostream& os, const torch::Tensor& t) {
   };
   rec(0);
 }
+
+namespace {
 
 // Nested JSON number arrays → float32 tensor of the expected shape (Error naming `path`/`key` otherwise).
 torch::Tensor json_to_tensor(const nlohmann::json& j, const std::vector<int64_t>& shape, const std::string& path,
@@ -129,14 +130,14 @@ void write_motion_json(const std::string& path, const Motion& m) {
     h.pop_back();  // the closing '}'
     while (!h.empty() && (h.back() == '\n' || h.back() == ' ')) h.pop_back();
     os << h << ",\n \"keypoints\": ";
-    write_array(os, m.keypoints);
+    write_json_array(os, m.keypoints);
     if (m.normalized.defined()) {
       os << ",\n \"dir_vec_normalized\": ";
-      write_array(os, m.normalized);
+      write_json_array(os, m.normalized);
     }
     if (m.dir_vec.defined()) {
       os << ",\n \"dir_vec\": ";
-      write_array(os, m.dir_vec);
+      write_json_array(os, m.dir_vec);
     }
     os << "\n}\n";
   });

@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
+#include <ostream>
 #include <string>
 
 #include "skeleton/skeleton.h"
@@ -38,6 +39,9 @@ torch::Tensor unit_directions(const Motion& m);
 // "bones": [[parent, child, length]...], "keypoints": T×J×3, "dir_vec_normalized": T×3B, "dir_vec": T×3B,
 // plus m.info's keys}. Streamed (no JSON DOM of the frames), atomic.
 void write_motion_json(const std::string& path, const Motion& m);
+// A tensor as nested JSON arrays of float32 numbers, each the shortest decimal that reads back to the same
+// float (non-finite values as null): the number format of gestures.json, also used by the server's streams.
+void write_json_array(std::ostream& os, const torch::Tensor& t);
 // gestures.npy: keypoints (T, J, 3) float32, atomic.
 void write_motion_npy(const std::string& path, const Motion& m);
 
