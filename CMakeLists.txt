@@ -29,6 +29,8 @@ pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil libswscale libswresample)
 pkg_check_modules(POCKETSPHINX REQUIRED pocketsphinx sphinxbase)
+# `ha2g serve`: Debian's cpp-httplib is a compiled library; its pkg-config flags select the build's ABI.
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_path(ESPEAK_INCLUDE_DIR espeak-ng/speak_lib.h REQUIRED)
 find_library(ESPEAK_LIBRARY espeak-ng REQUIRED)
 
@@ -52,6 +54,11 @@ endfunction()
 configure_file(src/common/version.h.in ${CMAKE_BINARY_DIR}/generated/ha2g/version.h @ONLY)
 
 add_subdirectory(src)
+
+# `cmake --install build --prefix P`: P/bin/ha2g finds the default model and the page under P/share/ha2g.
+install(TARGETS ha2g RUNTIME DESTINATION bin)
+install(DIRECTORY models/ DESTINATION share/ha2g/models)
+install(DIRECTORY web/ DESTINATION share/ha2g/web)
 
 if(HA2G_BUILD_TESTS OR HA2G_BUILD_FUZZ)
   enable_testing()
