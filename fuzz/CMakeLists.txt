@@ -62,3 +62,6 @@ ha2g_add_fuzz(fuzz_pickle TORCH SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io
               LIBS PkgConfig::LIBZIP nlohmann_json::nlohmann_json)
 ha2g_add_fuzz(fuzz_zip TORCH SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io/zip_reader.cpp ${HA2G_FUZZ_COMMON}
               LIBS PkgConfig::LIBZIP nlohmann_json::nlohmann_json)
+ha2g_add_fuzz(fuzz_serve_request SOURCES ${HA2G_SRC}/serve/request.cpp ${HA2G_SRC}/audio/resample.cpp
+              ${HA2G_SRC}/audio/wav.cpp ${HA2G_FUZZ_COMMON}
+              LIBS PkgConfig::HTTPLIB PkgConfig::SOXR PkgConfig::SNDFILE nlohmann_json::nlohmann_json Threads::Threads)
