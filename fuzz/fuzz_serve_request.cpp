@@ -20,10 +20,7 @@ ha2g::fuzz::Seeds make_seeds() {
 }
 }  // namespace
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  ha2g::fuzz::write_seeds_if_asked(make_seeds());
-  return 0;
-}
+HA2G_FUZZ_SEEDS(make_seeds)
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size == 0) return 0;

@@ -25,3 +25,10 @@ inline void write_seeds_if_asked(const Seeds& seeds) {
 }
 
 }  // namespace ha2g::fuzz
+
+// Defines LLVMFuzzerInitialize so that the target writes the seeds `make()` returns when asked.
+#define HA2G_FUZZ_SEEDS(make)                            \
+  extern "C" int LLVMFuzzerInitialize(int*, char***) {   \
+    ha2g::fuzz::write_seeds_if_asked(make());            \
+    return 0;                                            \
+  }

@@ -113,42 +113,30 @@ std::string Metrics::prometheus(const Gauges& g) const {
   header(o, "ha2g_stream_first_frames_seconds", "histogram", "Time from a streaming request to its first frames.");
   histogram("ha2g_stream_first_frames_seconds", "", first_frames_);
 
-  header(o, "ha2g_queue_length", "gauge", "Generation jobs waiting for a worker.");
-  o << "ha2g_queue_length " << g.queue_waiting << '\n';
-  header(o, "ha2g_queue_capacity", "gauge", "Most jobs that may wait (beyond it requests get 503).");
-  o << "ha2g_queue_capacity " << g.queue_capacity << '\n';
-  header(o, "ha2g_jobs_running", "gauge", "Generation jobs running now.");
-  o << "ha2g_jobs_running " << g.jobs_running << '\n';
-  header(o, "ha2g_workers", "gauge", "Generation worker threads.");
-  o << "ha2g_workers " << g.workers << '\n';
-  header(o, "ha2g_streams_open", "gauge", "Streaming responses being sent.");
-  o << "ha2g_streams_open " << g.streams_open << '\n';
-  header(o, "ha2g_results_stored", "gauge", "Finished results kept for download.");
-  o << "ha2g_results_stored " << g.results_stored << '\n';
-  header(o, "ha2g_draining", "gauge", "1 after SIGTERM while in-flight requests finish.");
-  o << "ha2g_draining " << (g.draining ? 1 : 0) << '\n';
-
-  header(o, "ha2g_generations_total", "counter", "Generations finished.");
-  o << "ha2g_generations_total " << generations_ << '\n';
-  header(o, "ha2g_jobs_rejected_total", "counter", "Requests refused with 503 because the queue was full.");
-  o << "ha2g_jobs_rejected_total " << rejected_ << '\n';
-  header(o, "ha2g_jobs_cancelled_total", "counter", "Jobs stopped because the client disconnected.");
-  o << "ha2g_jobs_cancelled_total " << cancelled_ << '\n';
-  header(o, "ha2g_jobs_failed_total", "counter", "Jobs that ended in an error (bad input included).");
-  o << "ha2g_jobs_failed_total " << failed_ << '\n';
-  header(o, "ha2g_generated_audio_seconds_total", "counter", "Seconds of speech turned into gestures.");
-  o << "ha2g_generated_audio_seconds_total " << num(audio_seconds_) << '\n';
-  header(o, "ha2g_generation_compute_seconds_total", "counter", "Compute seconds spent on generations.");
-  o << "ha2g_generation_compute_seconds_total " << num(compute_seconds_) << '\n';
-  header(o, "ha2g_realtime_factor", "gauge",
-         "Seconds of speech per compute second: last job (overall: rate of the two totals above).");
-  o << "ha2g_realtime_factor " << num(last_rtf_) << '\n';
-
-  header(o, "process_resident_memory_bytes", "gauge", "Resident memory size in bytes.");
-  o << "process_resident_memory_bytes " << resident_bytes() << '\n';
-  header(o, "process_start_time_seconds", "gauge", "Start time of the process since the Unix epoch.");
-  o << "process_start_time_seconds "
-    << num(std::chrono::duration<double>(start_.time_since_epoch()).count()) << '\n';
+  auto single = [&](const char* name, const char* type, const char* help, const std::string& value) {
+    header(o, name, type, help);
+    o << name << ' ' << value << '\n';
+  };
+  auto n = [](auto v) { return std::to_string(v); };
+  single("ha2g_queue_length", "gauge", "Generation jobs waiting for a worker.", n(g.queue_waiting));
+  single("ha2g_queue_capacity", "gauge", "Most jobs that may wait (beyond it requests get 503).", n(g.queue_capacity));
+  single("ha2g_jobs_running", "gauge", "Generation jobs running now.", n(g.jobs_running));
+  single("ha2g_workers", "gauge", "Generation worker threads.", n(g.workers));
+  single("ha2g_streams_open", "gauge", "Streaming responses being sent.", n(g.streams_open));
+  single("ha2g_results_stored", "gauge", "Finished results kept for download.", n(g.results_stored));
+  single("ha2g_draining", "gauge", "1 after SIGTERM while in-flight requests finish.", n(int(g.draining)));
+  single("ha2g_generations_total", "counter", "Generations finished.", n(generations_));
+  single("ha2g_jobs_rejected_total", "counter", "Requests refused with 503 because the queue was full.", n(rejected_));
+  single("ha2g_jobs_cancelled_total", "counter", "Jobs stopped because the client disconnected.", n(cancelled_));
+  single("ha2g_jobs_failed_total", "counter", "Jobs that ended in an error (bad input included).", n(failed_));
+  single("ha2g_generated_audio_seconds_total", "counter", "Seconds of speech turned into gestures.", num(audio_seconds_));
+  single("ha2g_generation_compute_seconds_total", "counter", "Compute seconds spent on generations.",
+         num(compute_seconds_));
+  single("ha2g_realtime_factor", "gauge",
+         "Seconds of speech per compute second: last job (overall: rate of the two totals above).", num(last_rtf_));
+  single("process_resident_memory_bytes", "gauge", "Resident memory size in bytes.", n(resident_bytes()));
+  single("process_start_time_seconds", "gauge", "Start time of the process since the Unix epoch.",
+         num(std::chrono::duration<double>(start_.time_since_epoch()).count()));
   return o.str();
 }
 
