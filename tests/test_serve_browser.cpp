@@ -323,3 +323,50 @@ TEST(ServeBrowser, PageSpeaksStreamsAnimatesUploadsRecordsAndDownloads) {
   br.quit();
   EXPECT_EQ(srv.stop(SIGTERM), 0) << srv.log();
 }
+
+// Without three.js the page draws on a 2D canvas; with --token it asks for the token before anything else.
+TEST(ServeBrowser, TokenPromptAndCanvasFallback) {
+  const std::string chromium = find_chromium();
+  if (chromium.empty()) GTEST_SKIP() << "Chromium not found (apt-get install chromium, or set HA2G_CHROMIUM): browser test skipped";
+  const std::string dir = ha2g::test::temp_dir("serve_browser_token");
+  ServerProcess srv;
+  ASSERT_TRUE(srv.start(dir + "/tmp", {"--model", ha2g::test::source_dir() + "/models/ha2g_default.safetensors",
+                                       "--token", "browser-secret", "--three-dir", dir + "/no-three-here"}))
+      << srv.log();
+  Browser br;
+  std::string why;
+  ASSERT_TRUE(br.start(chromium, dir + "/profile", &why)) << why;
+  br.call("Page.enable");
+  br.call("Page.navigate", {{"url", srv.base_url() + "/"}});
+  ASSERT_TRUE(br.wait_for("window.ha2g && !document.getElementById('token-row').hidden", 30))
+      << "the page must ask for the token: " << br.eval("document.getElementById('message').textContent");
+  EXPECT_EQ(br.eval("ha2g.state.renderer"), "none");
+  br.eval("const t = document.getElementById('token'); t.value = 'browser-secret';"
+          " t.dispatchEvent(new Event('change')); true");
+  ASSERT_TRUE(br.wait_for("ha2g.state.skeleton !== null && ha2g.state.renderer !== 'none'", 30)) << br.last_error();
+  EXPECT_EQ(br.eval("ha2g.state.renderer"), "canvas2d");
+  br.eval("document.getElementById('say').click(); true");
+  ASSERT_TRUE(br.wait_for("ha2g.state.phase === 'done'", 90))
+      << br.eval("JSON.stringify({p: ha2g.state.phase, e: ha2g.state.error})");
+  br.eval("ha2g.seek(0); ha2g.play(); true");
+  ASSERT_TRUE(br.wait_for("ha2g.state.currentFrame >= 2", 30)) << br.eval("JSON.stringify(ha2g.clock())");
+  const json drawn = br.eval(
+      "(() => { const c = document.querySelector('#view canvas'); const d = c.getContext('2d')"
+      ".getImageData(0, 0, c.width, c.height).data; let n = 0;"
+      " for (let i = 0; i < d.length; i += 4) if (d[i] + d[i+1] + d[i+2] > 250) n++; return n; })()");
+  EXPECT_GT(drawn.get<int>(), 200) << "the 2D view must draw the skeleton";
+  // The downloads carry the token too.
+  const std::string downloads = dir + "/downloads";
+  fs::create_directories(downloads);
+  br.call("Browser.setDownloadBehavior", {{"behavior", "allow"}, {"downloadPath", downloads}}, false);
+  br.eval("document.querySelector('#downloads [data-ext=npy]').click(); true");
+  bool got = false;
+  for (int i = 0; i < 200 && !got; ++i) {
+    got = fs::exists(downloads + "/gestures.npy") && fs::file_size(downloads + "/gestures.npy") > 128;
+    if (!got) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(got);
+  EXPECT_EQ(slurp_file(downloads + "/gestures.npy").rfind("\x93NUMPY", 0), 0u);
+  br.quit();
+  EXPECT_EQ(srv.stop(SIGTERM), 0) << srv.log();
+}
