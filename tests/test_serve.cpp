@@ -334,31 +334,29 @@ TEST_F(ServeApi, GesturesMatchTheGenerateCommand) {
   EXPECT_EQ(s["settings"], cli["settings"]);
   EXPECT_EQ(s["model"]["name"], cli["model"]["name"]);
 
-  // The raw body with the parameters in the query string gives the same; so do the other formats.
+  // The raw body with the parameters in the query string gives the same.
   auto raw = c.Post("/v1/gestures?seed=5&speaker=1", slurp_file(audio), "audio/wav");
   ASSERT_TRUE(raw);
   ASSERT_EQ(raw->status, 200) << raw->body;
   EXPECT_EQ(json::parse(raw->body)["keypoints"], cli["keypoints"]);
-  auto npy = c.Post("/v1/gestures", form(audio, {{"seed", "5"}, {"speaker", "1"}, {"format", "npy"}}));
+  // The other formats, on one chunk; without a seed every request draws its own (and says which).
+  auto npy = c.Post("/v1/gestures", form(wav(1.0), {{"seed", "5"}, {"speaker", "1"}, {"format", "npy"}}));
   ASSERT_TRUE(npy);
   ASSERT_EQ(npy->status, 200);
   EXPECT_EQ(npy->body.rfind("\x93NUMPY", 0), 0u);
-  EXPECT_NE(npy->body.find("(45, 43, 3)"), std::string::npos);
-  auto bvh = c.Post("/v1/gestures", form(audio, {{"format", "bvh"}}));
+  EXPECT_NE(npy->body.find("(15, 43, 3)"), std::string::npos);
+  auto bvh = c.Post("/v1/gestures", form(wav(1.0), {{"format", "bvh"}}));
   ASSERT_TRUE(bvh);
   ASSERT_EQ(bvh->status, 200);
   EXPECT_EQ(bvh->body.rfind("HIERARCHY", 0), 0u);
-  EXPECT_NE(bvh->body.find("Frames: 45"), std::string::npos);
-  auto mp4 = c.Post("/v1/gestures", form(audio, {{"format", "mp4"}}));
+  EXPECT_NE(bvh->body.find("Frames: 15"), std::string::npos);
+  auto mp4 = c.Post("/v1/gestures", form(wav(1.0), {{"format", "mp4"}}));
   ASSERT_TRUE(mp4);
   ASSERT_EQ(mp4->status, 200);
   EXPECT_EQ(mp4->get_header_value("Content-Type"), "video/mp4");
   EXPECT_EQ(mp4->body.substr(4, 4), "ftyp");
-  // Without a seed every request draws its own (and says which).
-  auto a = c.Post("/v1/gestures", form(wav(1.0), {}));
-  auto b = c.Post("/v1/gestures", form(wav(1.0), {}));
-  ASSERT_TRUE(a && b);
-  EXPECT_NE(a->get_header_value("X-Ha2g-Seed"), b->get_header_value("X-Ha2g-Seed"));
+  EXPECT_FALSE(bvh->get_header_value("X-Ha2g-Seed").empty());
+  EXPECT_NE(bvh->get_header_value("X-Ha2g-Seed"), mp4->get_header_value("X-Ha2g-Seed"));
 }
 
 TEST_F(ServeApi, WordsUploadAndRealSpeech) {
@@ -387,7 +385,7 @@ TEST_F(ServeApi, WordsUploadAndRealSpeech) {
 // Streaming: one message per 2-s chunk as soon as it is done; together they are exactly the result.
 TEST_F(ServeApi, StreamDeliversFramesPerChunkBeforeTheEnd) {
   auto c = client(srv());
-  const std::string audio = wav(18.0);
+  const std::string audio = wav(10.0);
   httplib::Request req;
   req.method = "POST";
   req.path = "/v1/gestures?stream=1&seed=9";
@@ -419,7 +417,7 @@ TEST_F(ServeApi, StreamDeliversFramesPerChunkBeforeTheEnd) {
   EXPECT_EQ(msgs.front()["type"], "start");
   EXPECT_EQ(msgs.back()["type"], "done");
   const int64_t n_chunks = msgs.front()["n_chunks"];
-  EXPECT_EQ(n_chunks, 9);
+  EXPECT_EQ(n_chunks, 5);
   EXPECT_EQ(std::count_if(msgs.begin(), msgs.end(), [](const json& m) { return m["type"] == "frames"; }), n_chunks);
   json streamed = stream_keypoints(msgs);
   EXPECT_EQ(int64_t(streamed.size()), msgs.front()["n_frames"].get<int64_t>());
@@ -429,7 +427,7 @@ TEST_F(ServeApi, StreamDeliversFramesPerChunkBeforeTheEnd) {
     if (type == "frames" && t_first < 0) t_first = t;
     if (type == "done") t_done = t;
   }
-  std::printf("stream of 18 s: first frames after %.3f s, done after %.3f s\n", t_first, t_done);
+  std::printf("stream of 10 s: first frames after %.3f s, done after %.3f s\n", t_first, t_done);
   EXPECT_LT(t_first, 0.5 * t_done);
   // Exactly the stored result.
   const std::string id = msgs.back()["id"];
@@ -438,7 +436,7 @@ TEST_F(ServeApi, StreamDeliversFramesPerChunkBeforeTheEnd) {
   ASSERT_EQ(full->status, 200);
   EXPECT_EQ(json::parse(full->body)["keypoints"], streamed);
   // Server-Sent Events framing of the same messages.
-  auto sse = c.Post("/v1/gestures?stream=sse&seed=9", form(wav(3.0), {}));
+  auto sse = c.Post("/v1/gestures?stream=sse&seed=9", form(wav(1.0), {}));
   ASSERT_TRUE(sse);
   ASSERT_EQ(sse->status, 200);
   EXPECT_EQ(sse->get_header_value("Content-Type"), "text/event-stream");
@@ -449,7 +447,7 @@ TEST_F(ServeApi, StreamDeliversFramesPerChunkBeforeTheEnd) {
 
 TEST_F(ServeApi, SayReturnsSpeechWordsAndGestures) {
   auto c = client(srv());
-  const std::string text = "Hello there. This is a small test of the gesture server.";
+  const std::string text = "Hello there. This is a short test.";
   auto r = c.Post("/v1/say", json{{"text", text}, {"seed", 3}, {"speaker", "1"}, {"audio", "base64"}}.dump(),
                   "application/json");
   ASSERT_TRUE(r);
@@ -458,7 +456,7 @@ TEST_F(ServeApi, SayReturnsSpeechWordsAndGestures) {
   ASSERT_TRUE(j["audio"].contains("url"));
   EXPECT_GT(j["audio"]["seconds"].get<double>(), 1.0);
   EXPECT_GT(j["audio"]["base64"].get<std::string>().size(), 1000u);
-  EXPECT_GE(j["words"].size(), 8u);
+  EXPECT_EQ(j["words"].size(), 7u);
   EXPECT_EQ(j["gestures"]["n_frames"], j["done"]["n_frames"]);
   auto wavr = c.Get(j["audio"]["url"].get<std::string>());
   ASSERT_TRUE(wavr);
@@ -483,7 +481,7 @@ TEST_F(ServeApi, SayReturnsSpeechWordsAndGestures) {
   ASSERT_GE(msgs.size(), 3u);
   EXPECT_EQ(msgs[0]["type"], "start");
   EXPECT_TRUE(msgs[0]["audio"].contains("url"));
-  EXPECT_GE(msgs[0]["words"].size(), 8u);
+  EXPECT_EQ(msgs[0]["words"].size(), 7u);
   EXPECT_NEAR(msgs.back()["audio_seconds"].get<double>(), j["audio"]["seconds"].get<double>(), 0.05);
   auto stored = c.Get(msgs.back()["downloads"]["json"].get<std::string>());
   ASSERT_TRUE(stored);
@@ -746,7 +744,7 @@ TEST(ServeFaults, FullQueueAnswers503WithRetryAfter) {
   const std::string dir = ha2g::test::temp_dir("serve_busy");
   ServerProcess srv;
   ASSERT_TRUE(srv.start(dir + "/tmp", {"--model", model_path(), "--workers", "1", "--queue", "1", "-q"})) << srv.log();
-  const std::string audio = write_test_wav(dir + "/a.wav", 12.0);
+  const std::string audio = write_test_wav(dir + "/a.wav", 6.0);
   std::mutex m;
   std::vector<int> statuses;
   std::vector<std::string> retry_after;
@@ -772,24 +770,32 @@ TEST(ServeFaults, SigtermFinishesInFlightRequestsAndExitsZero) {
   const std::string dir = ha2g::test::temp_dir("serve_term");
   ServerProcess srv;
   ASSERT_TRUE(srv.start(dir + "/tmp", {"--model", model_path(), "--workers", "1"})) << srv.log();
-  const std::string audio = write_test_wav(dir + "/a.wav", 12.0);
+  const std::string audio = write_test_wav(dir + "/a.wav", 6.0);
   int plain = 0, streamed = 0;
-  std::string stream_body;
-  std::thread a([&] {
-    auto r = client(srv, false).Post("/v1/gestures", form(audio, {}));
-    plain = r ? r->status : -1;
-  });
+  std::string stream_body, plain_body, plain_error;
+  auto metrics_say = [&](const char* name, int64_t want) {
+    for (int i = 0; i < 400; ++i) {
+      auto met = client(srv, false).Get("/metrics");
+      if (met && metric(met->body, name) == want) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(25));
+    }
+    return false;
+  };
+  // A stream generating, then a plain request queued behind it: the plain one finishes last, so its
+  // body is written while the drain ends (a body cut off by the stopping server would fail here).
   std::thread b([&] {
     auto r = client(srv, false).Post("/v1/gestures?stream=1", form(audio, {}));
     streamed = r ? r->status : -1;
     if (r) stream_body = r->body;
   });
-  // Both are in flight (one generating, one queued) when the signal comes.
-  for (int i = 0; i < 200; ++i) {
-    auto met = client(srv, false).Get("/metrics");
-    if (met && metric(met->body, "ha2g_jobs_running") == 1 && metric(met->body, "ha2g_queue_length") == 1) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(25));
-  }
+  EXPECT_TRUE(metrics_say("ha2g_jobs_running", 1));
+  std::thread a([&] {
+    auto r = client(srv, false).Post("/v1/gestures", form(audio, {}));
+    plain = r ? r->status : -1;
+    if (r) plain_body = r->body;
+    if (!r) plain_error = httplib::to_string(r.error());
+  });
+  EXPECT_TRUE(metrics_say("ha2g_queue_length", 1)) << "the second request must be queued when the signal comes";
   ::kill(srv.pid(), SIGTERM);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   auto late = client(srv, false).Post("/v1/gestures", form(audio, {}));
@@ -798,7 +804,8 @@ TEST(ServeFaults, SigtermFinishesInFlightRequestsAndExitsZero) {
   a.join();
   b.join();
   EXPECT_EQ(rc, 0) << srv.log();
-  EXPECT_EQ(plain, 200);
+  EXPECT_EQ(plain, 200) << plain_error << "\n" << srv.log();
+  if (plain == 200) EXPECT_EQ(json::parse(plain_body)["n_frames"], 90) << "the whole body";
   EXPECT_EQ(streamed, 200);
   EXPECT_NE(stream_body.find("\"type\":\"done\""), std::string::npos) << "the stream in flight must be finished";
   EXPECT_TRUE(fs::is_empty(dir + "/tmp"));

@@ -345,7 +345,7 @@ TEST(ServeBrowser, TokenPromptAndCanvasFallback) {
           " t.dispatchEvent(new Event('change')); true");
   ASSERT_TRUE(br.wait_for("ha2g.state.skeleton !== null && ha2g.state.renderer !== 'none'", 30)) << br.last_error();
   EXPECT_EQ(br.eval("ha2g.state.renderer"), "canvas2d");
-  br.eval("document.getElementById('say').click(); true");
+  br.eval("document.getElementById('text').value = 'Hello there.'; document.getElementById('say').click(); true");
   ASSERT_TRUE(br.wait_for("ha2g.state.phase === 'done'", 90))
       << br.eval("JSON.stringify({p: ha2g.state.phase, e: ha2g.state.error})");
   br.eval("ha2g.seek(0); ha2g.play(); true");

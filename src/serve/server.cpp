@@ -117,7 +117,9 @@ const char* content_type_of(const std::string& name) {
 }
 
 // Streams a file from disk; the open handle keeps it readable even if the result is evicted meanwhile.
-void send_file(Response& res, const std::string& path, const std::string& name) {
+// `keep` lives until the body is written (the provider owns it): httplib stops running content providers
+// once the server is stopped, so a shutdown drain must wait for this body, not only for the handler.
+void send_file(Response& res, const std::string& path, const std::string& name, std::shared_ptr<void> keep) {
   auto in = std::make_shared<std::ifstream>(path, std::ios::binary);
   std::error_code ec;
   const auto size = fs::file_size(path, ec);
@@ -125,7 +127,7 @@ void send_file(Response& res, const std::string& path, const std::string& name) 
   res.status = 200;
   res.set_header("Content-Disposition", "attachment; filename=\"" + name + "\"");
   if (size == 0) return res.set_content("", content_type_of(name));
-  res.set_content_provider(size_t(size), content_type_of(name), [in](size_t offset, size_t length, httplib::DataSink& sink) {
+  res.set_content_provider(size_t(size), content_type_of(name), [in, keep](size_t offset, size_t length, httplib::DataSink& sink) {
     std::vector<char> buf(std::min<size_t>(length, size_t(1) << 16));
     in->seekg(std::streamoff(offset));
     in->read(buf.data(), std::streamsize(buf.size()));
@@ -493,7 +495,7 @@ void GestureServer::Impl::start_job(const std::shared_ptr<Job>& job, const Reque
       res.set_content(body, kJson);
       return;
     }
-    send_file(res, r.dir + "/gestures." + p.format, "gestures." + p.format);
+    send_file(res, r.dir + "/gestures." + p.format, "gestures." + p.format, guard);
     return;
   }
   // Streaming: answer with a proper error status while nothing has been sent; from the first frames on,
@@ -592,6 +594,7 @@ void GestureServer::Impl::handle_say(const Request& req, Response& res, const ht
 
 void GestureServer::Impl::handle_result_file(const Request& req, Response& res) {
   const std::string id = req.matches[1], name = req.matches[2];
+  auto guard = std::make_shared<InFlight>(this);  // a download that began before a shutdown is finished
   std::shared_ptr<Result> r = store->find(id);
   if (!r) return send_error(res, 404, "no result " + id + " (finished results are kept for a while, then removed)");
   static const std::vector<std::string> files = {"gestures.json", "gestures.npy", "gestures.bvh", "gestures.mp4",
@@ -606,7 +609,6 @@ void GestureServer::Impl::handle_result_file(const Request& req, Response& res) 
     // Rendered on first request, by a worker (it is real CPU work), once per result.
     auto job_done = std::make_shared<std::promise<std::string>>();
     auto fut = job_done->get_future();
-    auto guard = std::make_shared<InFlight>(this);
     if (!queue->try_submit([this, r, job_done] {
           try {
             std::lock_guard<std::mutex> lk(r->render_mutex);
@@ -625,7 +627,7 @@ void GestureServer::Impl::handle_result_file(const Request& req, Response& res) 
     if (!err.empty()) return send_error(res, 500, "rendering the video failed: " + err);
   }
   if (!fs::exists(path, ec)) return send_error(res, 404, "result " + id + " has no " + name);
-  send_file(res, path, name);
+  send_file(res, path, name, guard);
 }
 
 Gauges GestureServer::Impl::gauges() const {
