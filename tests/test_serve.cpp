@@ -382,6 +382,81 @@ TEST_F(ServeApi, WordsUploadAndRealSpeech) {
   EXPECT_EQ(j["keypoints"], json::parse(slurp_file(out + "/gestures.json"))["keypoints"]);
 }
 
+// Words without timings follow the CLI's rules (app/words): a transcript is aligned, otherwise the speech
+// is recognized unless asr=off; the words used are downloadable as words.json; a transcript is text, never
+// a path on the server.
+TEST_F(ServeApi, TranscriptAlignedOrSpeechRecognized) {
+  HA2G_REQUIRE_SHARED("data/speech/praatio_bobby.wav");
+  const std::string sp = ha2g::test::shared_dir() + "/data/speech/";
+  auto c = client(srv());
+  auto post = [&](const std::vector<std::pair<std::string, std::string>>& fields) {
+    auto r = c.Post("/v1/gestures?stream=1", form(sp + "praatio_bobby.wav", fields, "bobby.wav"));
+    EXPECT_TRUE(r);
+    return r;
+  };
+  {
+    auto r = post({{"seed", "2"}, {"transcript", "Bobby ripped the ledger"}});
+    ASSERT_EQ(r->status, 200) << r->body;
+    const auto msgs = ndjson(r->body);
+    const json done = msgs.back();
+    ASSERT_EQ(done["type"], "done");
+    EXPECT_EQ(done["words"]["source"], "aligned");
+    EXPECT_EQ(done["words"]["n_words"], 4);
+    ASSERT_EQ(msgs[0]["type"], "start");
+    ASSERT_EQ(msgs[0]["words"].size(), 4u);
+    EXPECT_EQ(msgs[0]["words"][0]["word"], "bobby");
+    EXPECT_LT(msgs[0]["words"][0]["start"].get<double>(), msgs[0]["words"][3]["start"].get<double>());
+    auto w = c.Get(done["downloads"]["words"].get<std::string>());
+    ASSERT_TRUE(w);
+    ASSERT_EQ(w->status, 200);
+    const json wj = json::parse(w->body);
+    EXPECT_EQ(wj["source"], "aligned");
+    ASSERT_EQ(wj["words"].size(), 4u);
+    EXPECT_EQ(wj["words"][3]["word"], "ledger");
+    auto g = json::parse(c.Get(done["downloads"]["json"].get<std::string>())->body);
+    EXPECT_EQ(g["settings"]["words"]["source"], "aligned");
+    // The same alignment as the CLI's --transcript.
+    const std::string out = dir() + "/cli_transcript";
+    std::string log;
+    ASSERT_EQ(ha2g::test::run(exe() + " generate -q --audio " + sp + "praatio_bobby.wav --transcript 'Bobby ripped the ledger'" +
+                                  " --model " + model_path() + " --seed 2 --formats json --out " + out,
+                              &log),
+              0)
+        << log;
+    EXPECT_EQ(g["keypoints"], json::parse(slurp_file(out + "/gestures.json"))["keypoints"]);
+  }
+  {
+    auto r = post({{"asr", "off"}});
+    ASSERT_EQ(r->status, 200) << r->body;
+    const json done = ndjson(r->body).back();
+    EXPECT_EQ(done["words"]["source"], "none");
+    EXPECT_EQ(done["words"]["n_words"], 0);
+    EXPECT_FALSE(done["downloads"].contains("words"));
+  }
+  {
+    auto r = post({});  // neither: recognized
+    ASSERT_EQ(r->status, 200) << r->body;
+    const json done = ndjson(r->body).back();
+    EXPECT_EQ(done["words"]["source"], "asr");
+    EXPECT_TRUE(done["downloads"].contains("words"));
+  }
+  {
+    // A transcript naming a server file is aligned as text (the words "/etc/passwd"), not read.
+    auto r = post({{"transcript", "/etc/passwd"}});
+    ASSERT_TRUE(r->status == 200 || r->status == 422) << r->body;
+    EXPECT_EQ(r->body.find("root:"), std::string::npos);
+  }
+  auto items = form(sp + "praatio_bobby.wav", {{"transcript", "Bobby ripped the ledger"}}, "bobby.wav");
+  items.push_back({"words", slurp_file(sp + "praatio_bobby_words.TextGrid"), "bobby.TextGrid", "text/plain"});
+  auto both = c.Post("/v1/gestures", items);
+  ASSERT_TRUE(both);
+  EXPECT_EQ(both->status, 400) << both->body;
+  EXPECT_NE(both->body.find("not both"), std::string::npos) << both->body;
+  auto bad = c.Post("/v1/gestures", form(sp + "praatio_bobby.wav", {{"asr", "maybe"}}, "bobby.wav"));
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 400);
+}
+
 // Streaming: one message per 2-s chunk as soon as it is done; together they are exactly the result.
 TEST_F(ServeApi, StreamDeliversFramesPerChunkBeforeTheEnd) {
   auto c = client(srv());
@@ -673,7 +748,8 @@ TEST(ServeLoad, EightClientsTwentyRequestsEachNoFailureNoLeak) {
       const bool stream = k % 6 == 3;
       const auto t0 = std::chrono::steady_clock::now();
       auto r = c.Post(std::string("/v1/gestures?format=") + format + (stream ? "&stream=1" : ""),
-                      form(files[size_t(pick)], {{"seed", std::to_string(ci * 100 + k)}}));
+                      // asr off: the load on the model and the server is measured, not the recognizer's
+                      form(files[size_t(pick)], {{"seed", std::to_string(ci * 100 + k)}, {"asr", "off"}}));
       const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       std::lock_guard<std::mutex> lk(m);
       if (!r || r->status != 200 || (stream && r->body.find("\"type\":\"done\"") == std::string::npos)) {

@@ -363,6 +363,7 @@
         const fd = new FormData();
         fd.append('audio', kind.file, kind.name || kind.file.name || 'speech.wav');
         if (kind.words) fd.append('words', kind.words, kind.words.name || 'words');
+        else if (kind.transcript) fd.append('transcript', kind.transcript);
         const o = options();
         for (const k of Object.keys(o)) fd.append(k, o[k]);
         message('uploading ' + fmt(kind.file.size / 1e6, 2) + ' MB…');
@@ -463,7 +464,7 @@
       e.preventDefault();
       const f = $('file').files[0];
       if (!f) { message('choose an audio file first', true); return; }
-      generate({ type: 'upload', file: f, words: $('words').files[0] });
+      generate({ type: 'upload', file: f, words: $('words').files[0], transcript: $('transcript').value.trim() });
     });
     $('record').addEventListener('click', toggleRecord);
     $('play').addEventListener('click', () => (playing ? pause() : play()));

@@ -19,19 +19,24 @@ nlohmann::json ResolvedWords::info() const {
 }
 
 ResolvedWords resolve_words(const std::vector<float>& samples_16k, const WordsRequest& r) {
-  require(r.words_file.empty() || r.transcript.empty(), "--transcript",
+  const bool timed = !r.words_file.empty() || !r.words_text.empty();
+  require(!timed || r.transcript.empty(), "--transcript",
           "give either word timings (--words) or a transcript to align (--transcript), not both");
+  require(r.words_file.empty() || r.words_text.empty(), "--words", "word timings given twice (a file and a text)");
   ResolvedWords w;
-  if (!r.words_file.empty()) {
+  if (timed) {
     w.source = "given";
-    w.file = r.words_file;
-    w.words = load_words(r.words_file);
+    w.file = r.words_file.empty() ? r.words_name : r.words_file;
+    w.words = r.words_file.empty() ? parse_words(r.words_text, r.words_name) : load_words(r.words_file);
     return w;
   }
   if (!r.transcript.empty()) {
-    std::error_code ec;
-    if (std::filesystem::is_regular_file(r.transcript, ec)) w.file = r.transcript;
-    const std::string text = asr::read_transcript(r.transcript);
+    std::string text = r.transcript;
+    if (!r.transcript_is_text) {
+      std::error_code ec;
+      if (std::filesystem::is_regular_file(r.transcript, ec)) w.file = r.transcript;
+      text = asr::read_transcript(r.transcript);
+    }
     w.source = "aligned";
     w.transcript = asr::align(samples_16k, asr::transcript_tokens(text), r.asr_options, r.progress);
   } else if (r.asr) {

@@ -14,7 +14,10 @@ namespace ha2g {
 
 struct WordsRequest {
   std::string words_file;   // word timings (TextGrid / JSON / TSV), used as given
+  std::string words_text;   // ...or their content (an upload); `words_name` names it in messages
+  std::string words_name = "words";
   std::string transcript;   // the text, or a file holding it: aligned to the audio
+  bool transcript_is_text = false;  // true: `transcript` is the text itself, never a path (servers)
   bool asr = true;          // neither given: recognize the speech; false = no words (PAD only)
   asr::AsrOptions asr_options;
   bool progress = true;
@@ -31,8 +34,8 @@ struct ResolvedWords {
   nlohmann::json info() const;
 };
 
-// words_file → given; else transcript → aligned; else asr → recognized; else none. Error when both a
-// words file and a transcript are given, and on any bad input (one line).
+// words_file / words_text → given; else transcript → aligned; else asr → recognized; else none. Error
+// when both word timings and a transcript are given, and on any bad input (one line).
 ResolvedWords resolve_words(const std::vector<float>& samples_16k, const WordsRequest& r);
 
 // Words known already (espeak-ng's word events for `say`): normalized, tagged with `source`.

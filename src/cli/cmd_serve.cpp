@@ -10,6 +10,7 @@
 #include <memory>
 #include <thread>
 
+#include "cli/asr_args.h"
 #include "cli/command.h"
 #include "common/error.h"
 #include "serve/server.h"
@@ -44,6 +45,7 @@ Command serve_cmd(
     [](CLI::App& app) {
       auto o = std::make_shared<serve::ServeOptions>();
       auto quiet = std::make_shared<bool>(false);
+      auto asr_args = std::make_shared<AsrArgs>();
       app.add_option("--host", o->host, "address to listen on (loopback by default; 0.0.0.0 = every interface)")
           ->default_val("127.0.0.1");
       app.add_option("--port", o->port, "TCP port (0 = any free port, printed at start)")->default_val(8080);
@@ -72,9 +74,11 @@ Command serve_cmd(
                      "on SIGTERM, seconds to wait for in-flight requests before closing")
           ->default_val(300);
       app.add_option("--allow-origin", o->allow_origin, "CORS: let pages from this origin call the API (e.g. '*')");
+      add_asr_options(app, *asr_args);  // for uploads without word timings (recognized or aligned)
       app.add_flag("-q,--quiet", *quiet, "no per-request log lines");
-      return [o, quiet]() {
+      return [o, quiet, asr_args]() {
         serve::ServeOptions opt = *o;
+        opt.asr = asr_options_from(*asr_args, opt.threads);
         opt.log = !*quiet;
         if (opt.token.empty())
           if (const char* t = std::getenv("HA2G_TOKEN"); t && *t) opt.token = t;

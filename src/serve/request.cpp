@@ -62,6 +62,12 @@ void set_param(GenParams& p, const std::string& key, const std::string& v, bool 
     p.bone_lengths = v;
   } else if (key == "trim") {
     p.trim = parse_bool(key, v);
+  } else if (!say && key == "transcript") {
+    // The text itself (never a path on the server); a form field, so bounded by max_field_bytes.
+    if (v.find_first_not_of(" \t\r\n") == std::string::npos) throw HttpError(400, "transcript: empty");
+    p.transcript = v;
+  } else if (!say && key == "asr") {
+    p.asr = parse_bool(key, v);
   } else if (say && key == "voice") {
     // espeak-ng voice names: letters, digits and - _ + only (nothing that reaches a path or a shell).
     static const char* kVoiceChars = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_+";
@@ -78,7 +84,7 @@ void set_param(GenParams& p, const std::string& key, const std::string& v, bool 
     p.audio_base64 = v == "base64";
   } else {
     throw HttpError(400, "unknown parameter '" + key.substr(0, 64) + "' (expected speaker, seed, format, stream, " +
-                             (say ? "voice, rate, audio, " : "resampler, ") + "bone_lengths, trim" +
+                             (say ? "voice, rate, audio, " : "resampler, transcript, asr, ") + "bone_lengths, trim" +
                              (say ? "" : "; the audio goes in a part named 'audio', word timings in 'words'") + ")");
   }
 }

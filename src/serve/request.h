@@ -37,6 +37,9 @@ struct GenParams {
   std::string resampler = "resampy";
   std::string bone_lengths = "published";
   bool trim = true;
+  // /v1/gestures words without timings: a transcript to align, else recognition unless asr is off
+  std::string transcript;
+  bool asr = true;
   // /v1/say
   std::string text, voice = "en-us";
   int rate = 160;

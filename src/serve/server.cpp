@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "app/pipeline.h"
+#include "app/words.h"
 #include "audio/audio.h"
 #include "common/atomic_file.h"
 #include "common/error.h"
@@ -91,14 +92,6 @@ std::vector<float> decode_upload(const std::string& path, const std::string& res
     // The message names the server's temporary file: report only what is wrong with the audio.
     const bool too_long = e.detail().rfind("too long", 0) == 0;
     throw HttpError(too_long ? 413 : 422, "audio: " + (too_long ? "longer than --max-seconds" : e.detail()));
-  }
-}
-
-std::vector<Word> parse_words_upload(const std::string& text) {
-  try {
-    return parse_words(text, "words");
-  } catch (const Error& e) {
-    throw HttpError(400, api_message(e));
   }
 }
 
@@ -229,7 +222,7 @@ struct Job {
   std::string error;
   nlohmann::ordered_json done;       // the "done" message
   std::string audio_url;
-  std::vector<Word> words;           // say: the spoken words with their times
+  std::vector<Word> words;           // the words the model sees, with their times (say: spoken)
 
   void push(std::string msg, bool start = false) {
     std::lock_guard<std::mutex> lk(m);
@@ -324,7 +317,7 @@ nlohmann::ordered_json GestureServer::Impl::start_message(const Job& job, const 
                       {"seed", job.params.seed},
                       {"skeleton", skeleton->name},
                       {"audio", {{"url", job.audio_url}}}};
-  if (job.say) j["words"] = words_json(job.words);
+  if (job.say || !job.words.empty()) j["words"] = words_json(job.words);
   return j;
 }
 
@@ -346,7 +339,7 @@ void GestureServer::Impl::run_job(const std::shared_ptr<Job>& job) {
     if (job->is_cancelled()) throw Cancelled{};
     const GenParams& p = job->params;
     std::vector<float> samples;
-    std::vector<Word> words;
+    ResolvedWords words;
     nlohmann::json audio_info;
     if (job->say) {
       SpeechOptions so;
@@ -363,19 +356,38 @@ void GestureServer::Impl::run_job(const std::shared_ptr<Job>& job) {
                                  " long; this server takes at most " + fmt_seconds(opt.max_seconds) + " (--max-seconds)");
       write_wav(r.dir + "/speech.wav", s.speech.samples, s.speech.sample_rate);
       samples = std::move(s.speech.samples);
-      words = std::move(s.words);
+      words = known_words(s.speech.words, "tts");
       audio_info = {{"file", "speech.wav"}, {"text", p.text}, {"voice", p.voice}};
     } else {
       samples = decode_upload(job->upload_path, p.resampler, opt.max_seconds);
       std::error_code ec;
       fs::remove(job->upload_path, ec);  // the decoded copy below is what the result keeps
       write_wav(r.dir + "/audio.wav", samples, 16000, WavEncoding::kFloat32);
-      if (!job->words_text.empty()) words = parse_words_upload(job->words_text);
       audio_info = {{"file", job->upload_name}, {"resampler", p.resampler}};
       if (!job->words_name.empty()) audio_info["words_file"] = job->words_name;
+      // The CLI's rules: word timings as given, else the transcript aligned, else recognized (asr=false: none).
+      WordsRequest wr;
+      wr.words_text = job->words_text;
+      if (!job->words_name.empty()) wr.words_name = job->words_name;
+      wr.transcript = p.transcript;
+      wr.transcript_is_text = true;  // a client's text is never opened as a server path
+      wr.asr = p.asr;
+      wr.asr_options = opt.asr;
+      wr.progress = false;
+      try {
+        words = resolve_words(samples, wr);
+      } catch (const Error& e) {
+        // Bad word timings are a bad request; a transcript or speech that cannot be aligned/recognized is
+        // well-formed input the server cannot process.
+        throw HttpError(wr.words_text.empty() ? 422 : 400, api_message(e));
+      }
+      if (job->is_cancelled()) throw Cancelled{};
     }
 
-    job->words = words;
+    {
+      std::lock_guard<std::mutex> lk(job->m);
+      job->words = words.words;
+    }
     PipelineOptions po;
     po.out_dir = r.dir;
     po.device = opt.device;
@@ -386,6 +398,7 @@ void GestureServer::Impl::run_job(const std::shared_ptr<Job>& job) {
     po.formats = {"json", "npy", "bvh"};
     if (p.format == "mp4") po.formats.push_back("mp4");
     po.progress = false;
+    po.words_info = words.info();
 
     FrameCallback on_frames;
     if (p.stream != StreamMode::none) {
@@ -403,8 +416,9 @@ void GestureServer::Impl::run_job(const std::shared_ptr<Job>& job) {
         job->push(encode(*job, "frames", frames_message(*job, b)), true);
       };
     }
-    PipelineReport rep = run_pipeline(model, samples, words, audio_info, po, on_frames);
+    PipelineReport rep = run_pipeline(model, samples, words.words, audio_info, po, on_frames);
     if (job->is_cancelled()) throw Cancelled{};
+    if (words.source != "none") write_words_json(r.dir, words);
 
     const std::string base = "/v1/results/" + r.id + "/";
     nlohmann::ordered_json downloads = {{"json", base + "gestures.json"},
@@ -412,6 +426,7 @@ void GestureServer::Impl::run_job(const std::shared_ptr<Job>& job) {
                                 {"bvh", base + "gestures.bvh"},
                                 {"mp4", base + "gestures.mp4"},
                                 {"audio", job->audio_url}};
+    if (words.source != "none") downloads["words"] = base + "words.json";
     const double compute = since(t_start);
     nlohmann::ordered_json done = {{"type", "done"},
                            {"id", r.id},
@@ -424,6 +439,7 @@ void GestureServer::Impl::run_job(const std::shared_ptr<Job>& job) {
                            {"realtime_factor", rep.result.audio_seconds / std::max(compute, 1e-9)},
                            {"speaker", rep.result.speaker},
                            {"seed", p.seed},
+                           {"words", {{"source", words.source}, {"n_words", words.words.size()}}},
                            {"summary", rep.summary},
                            {"downloads", downloads}};
     metrics.generation(rep.result.audio_seconds, compute);

@@ -7,6 +7,8 @@
 #include <memory>
 #include <string>
 
+#include "asr/options.h"
+
 namespace ha2g::serve {
 
 struct ServeOptions {
@@ -31,6 +33,7 @@ struct ServeOptions {
   double shutdown_timeout_s = 300; // SIGTERM: longest wait for in-flight requests
   std::string allow_origin;        // CORS: value of Access-Control-Allow-Origin (empty: same origin only)
   bool log = true;                 // one line per request on stderr
+  asr::AsrOptions asr;             // recognition / alignment of uploads without word timings
 };
 
 class GestureServer {
