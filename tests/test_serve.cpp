@@ -331,6 +331,9 @@ TEST_F(ServeApi, GesturesMatchTheGenerateCommand) {
   json cli = json::parse(slurp_file(out + "/gestures.json"));
   EXPECT_EQ(s["keypoints"], cli["keypoints"]);
   EXPECT_EQ(s["dir_vec_normalized"], cli["dir_vec_normalized"]);
+  // Both recognized the same words; only the recognizer's time differs.
+  EXPECT_EQ(s["settings"]["words"]["source"], "asr");
+  for (json* j : {&s, &cli}) (*j)["settings"]["words"].erase("compute_seconds");
   EXPECT_EQ(s["settings"], cli["settings"]);
   EXPECT_EQ(s["model"]["name"], cli["model"]["name"]);
 
