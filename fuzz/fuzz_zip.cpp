@@ -1,7 +1,5 @@
 // libFuzzer target: the ZIP reader and the PyTorch checkpoint reader on top of it must reject any malformed
 // archive with ha2g::Error — never crash, hang or allocate without bound.
-#include <zip.h>
-
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -9,6 +7,7 @@
 
 #include "common/error.h"
 #include "io/pickle.h"
+#include "io/zip_writer.h"
 #include "io/zip_reader.h"
 #include "seeds.h"
 
@@ -16,27 +15,7 @@ namespace {
 
 // A ZIP archive built in memory with libzip (stored or deflated entries).
 std::string make_zip(const std::vector<std::pair<std::string, std::string>>& files, bool deflate) {
-  zip_error_t er;
-  zip_error_init(&er);
-  zip_source_t* src = zip_source_buffer_create(nullptr, 0, 0, &er);
-  zip_source_keep(src);
-  zip_t* z = zip_open_from_source(src, ZIP_TRUNCATE, &er);
-  for (const auto& [name, data] : files) {
-    zip_source_t* s = zip_source_buffer(z, data.data(), data.size(), 0);
-    zip_int64_t idx = zip_file_add(z, name.c_str(), s, ZIP_FL_OVERWRITE);
-    zip_set_file_compression(z, zip_uint64_t(idx), deflate ? ZIP_CM_DEFLATE : ZIP_CM_STORE, 0);
-  }
-  zip_close(z);
-  std::string out;
-  if (zip_source_open(src) == 0) {
-    char buf[4096];
-    zip_int64_t n;
-    while ((n = zip_source_read(src, buf, sizeof buf)) > 0) out.append(buf, size_t(n));
-    zip_source_close(src);
-  }
-  zip_source_free(src);
-  zip_error_fini(&er);
-  return out;
+  return ha2g::zip_archive(files, deflate);
 }
 
 // A string literal with embedded NULs.

@@ -41,7 +41,7 @@ std::string dict_value(const std::string& h, const std::string& key, const std::
 
 }  // namespace
 
-torch::Tensor parse_npy(std::string_view b, const std::string& src) {
+NpyHeader parse_npy_header(std::string_view b, const std::string& src) {
   if (b.size() < 10 || std::memcmp(b.data(), "\x93NUMPY", 6) != 0) fail(src, "not an .npy file (bad magic)");
   int major = uint8_t(b[6]);
   size_t hlen, hstart;
@@ -57,6 +57,7 @@ torch::Tensor parse_npy(std::string_view b, const std::string& src) {
   }
   if (hlen > (1u << 20) || hstart + hlen > b.size()) fail(src, "truncated or oversized .npy header");
   std::string h(b.substr(hstart, hlen));
+  NpyHeader out;
   std::string descr = dict_value(h, "descr", src);
   std::string fortran = dict_value(h, "fortran_order", src);
   std::string shape_s = dict_value(h, "shape", src);
@@ -64,12 +65,8 @@ torch::Tensor parse_npy(std::string_view b, const std::string& src) {
   descr = descr.substr(1, descr.size() - 2);  // strip quotes
   if (descr == "<u1" || descr == "|i1" || descr == "<i1") descr = descr == "<u1" ? "|u1" : "|i1";
   if (descr == "<b1") descr = "|b1";
-  const NpyType* nt = nullptr;
-  for (const auto& t : kTypes)
-    if (descr == t.descr) nt = &t;
-  if (!nt) fail(src, "unsupported npy dtype '" + descr + "' (need little-endian float/int/bool)");
+  out.descr = descr;
   if (shape_s.size() < 2 || shape_s.front() != '(' || shape_s.back() != ')') fail(src, "bad npy shape");
-  std::vector<int64_t> shape;
   uint64_t numel = 1;
   std::string inner = shape_s.substr(1, shape_s.size() - 2);
   size_t p = 0;
@@ -82,14 +79,31 @@ torch::Tensor parse_npy(std::string_view b, const std::string& src) {
     uint64_t d = std::stoull(inner.substr(p, e - p));
     if (d != 0 && numel > (uint64_t(1) << 40) / d) fail(src, "npy array too large");
     numel *= d;
-    shape.push_back(int64_t(d));
+    out.shape.push_back(int64_t(d));
     p = e;
-    if (shape.size() > 16) fail(src, "too many npy dims");
+    if (out.shape.size() > 16) fail(src, "too many npy dims");
   }
-  size_t off = hstart + hlen;
+  out.numel = numel;
+  out.fortran_order = fortran.find("True") != std::string::npos;
+  out.data_offset = hstart + hlen;
+  return out;
+}
+
+torch::Tensor parse_npy(std::string_view b, const std::string& src) {
+  const NpyHeader hd = parse_npy_header(b, src);
+  const std::string& descr = hd.descr;
+  if (descr == "|O" || descr == "<O" || descr == "O")
+    fail(src, "holds pickled Python objects (dtype object); only numeric arrays are read, nothing is unpickled");
+  const NpyType* nt = nullptr;
+  for (const auto& t : kTypes)
+    if (descr == t.descr) nt = &t;
+  if (!nt) fail(src, "unsupported npy dtype '" + descr + "' (need little-endian float/int/bool)");
+  const std::vector<int64_t>& shape = hd.shape;
+  const uint64_t numel = hd.numel;
+  const size_t off = hd.data_offset;
   if (uint64_t(b.size() - off) < numel * nt->size)
     fail(src, "truncated npy data: need " + std::to_string(numel * nt->size) + " bytes, have " + std::to_string(b.size() - off));
-  bool f = fortran.find("True") != std::string::npos;
+  const bool f = hd.fortran_order;
   std::vector<int64_t> store = shape;
   if (f) std::reverse(store.begin(), store.end());
   torch::Tensor t = torch::empty(store, torch::TensorOptions().dtype(nt->type));

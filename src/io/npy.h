@@ -4,8 +4,20 @@
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace ha2g {
+
+// The header of an .npy image: dtype string as numpy writes it ("<f4", "<U9", "|O"), shape, order and
+// where the data starts. Sizes are validated (numel·itemsize is checked by the readers).
+struct NpyHeader {
+  std::string descr;
+  std::vector<int64_t> shape;
+  uint64_t numel = 1;
+  bool fortran_order = false;
+  size_t data_offset = 0;
+};
+NpyHeader parse_npy_header(std::string_view bytes, const std::string& source);
 
 // Parses an .npy image; supports <f8 <f4 <f2 <i8 <i4 <i2 |i1 |u1 |b1, C order (Fortran order is
 // transposed on load). Every size is validated. Throws ha2g::Error naming `source`.
