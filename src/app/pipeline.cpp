@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 
 #include "common/atomic_file.h"
@@ -13,6 +14,7 @@
 #include "app/words.h"
 #include "audio/features.h"
 #include "common/runtime.h"
+#include "motion/convert.h"
 #include "render/bvh.h"
 #include "render/video.h"
 #include "skeleton/skeleton.h"
@@ -118,6 +120,12 @@ PipelineReport run_pipeline(const PipelineModel& pm, const std::vector<float>& s
   PipelineReport rep;
   require(!samples_16k.empty(), "audio", "no samples");
   ensure_dir(opt.out_dir);
+  // The character of --bvh-skeleton and its joint map are checked before any work, too (the BVH writer
+  // reads them again: a small file).
+  if (!opt.bvh_skeleton.empty()) {
+    require(has_format(opt.formats, "bvh"), "--bvh-skeleton", "needs bvh among --formats");
+    motion::BvhRetargeter(opt.bvh_skeleton, opt.bvh_map);
+  }
   for (const auto& f : opt.formats) parse_formats(f);
 
   const std::string& model_path = pm.path;
@@ -194,7 +202,10 @@ std::string write_pipeline_output(const std::string& format, const std::string& 
   } else if (format == "npy") {
     write_motion_npy(path, m);
   } else if (format == "bvh") {
-    write_bvh(path, m);
+    if (!opt.bvh_skeleton.empty())
+      motion::BvhRetargeter(opt.bvh_skeleton, opt.bvh_map).write(path, m.keypoints, *m.skeleton, m.fps);
+    else
+      write_bvh(path, m);
   } else if (format == "mp4") {
     DrawOptions d;
     d.width = opt.width;

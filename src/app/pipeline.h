@@ -27,6 +27,8 @@ struct PipelineOptions {
   std::string codec = "auto";
   bool progress = true;
   nlohmann::json words_info;       // where the words came from (app/words.h ResolvedWords::info()): settings.words
+  std::string bvh_skeleton;        // gestures.bvh retargeted onto this character's BVH hierarchy ("" = ha2g's skeleton)
+  std::string bvh_map;             // its joint map: preset or YAML file ("" = detected)
 };
 
 // "json,npy" → {"json", "npy"}; Error on an unknown format or an empty list.

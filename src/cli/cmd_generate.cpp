@@ -44,6 +44,9 @@ void add_common(CLI::App& app, CommonArgs& a) {
   app.add_option("--height", a.p.height, "video height")->default_val(480);
   app.add_option("--codec", a.p.codec, "video codec: auto | h264 | mpeg4")->default_val("auto");
   app.add_option("--threads", a.threads, "CPU threads (0 = all cores)")->default_val(0);
+  app.add_option("--bvh-skeleton", a.p.bvh_skeleton,
+                 "character BVH: gestures.bvh is retargeted onto its hierarchy and rest pose (docs/motion.md)");
+  app.add_option("--bvh-map", a.p.bvh_map, "joint map of --bvh-skeleton: beat | zeggs | genea | ha2g | a YAML file (default: detected)");
   app.add_flag("-q,--quiet", a.quiet, "no progress bars");
 }
 

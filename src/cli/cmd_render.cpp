@@ -1,10 +1,12 @@
 // `ha2g render`: any motion file (gestures.json / .npy) → MP4 with the speech, optionally side by side.
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "audio/audio.h"
 #include "cli/command.h"
 #include "common/error.h"
+#include "motion/convert.h"
 #include "render/draw.h"
 #include "render/motion.h"
 #include "render/video.h"
@@ -26,6 +28,7 @@ Command render_cmd(
       auto width = std::make_shared<int>(640), height = std::make_shared<int>(480);
       auto png = std::make_shared<int64_t>(-1);
       auto quiet = std::make_shared<bool>(false);
+      auto bvh_skeleton = std::make_shared<std::string>(), bvh_map = std::make_shared<std::string>();
       app.add_option("--motion", *motion, "gestures.json or .npy")->required();
       app.add_option("--audio", *audio, "speech to mux in (optional)");
       app.add_option("--out", *out, "output .mp4 (or .png with --png-frame)")->required();
@@ -34,8 +37,13 @@ Command render_cmd(
       app.add_option("--width", *width, "panel width")->default_val(640);
       app.add_option("--height", *height, "panel height")->default_val(480);
       app.add_option("--png-frame", *png, "write frame N as a PNG instead of a video");
+      app.add_option("--bvh-skeleton", *bvh_skeleton,
+                     "also write the motion retargeted onto this character's BVH, as OUT with the extension .bvh");
+      app.add_option("--bvh-map", *bvh_map, "joint map of --bvh-skeleton: beat | zeggs | genea | ha2g | a YAML file");
       app.add_flag("-q,--quiet", *quiet, "no progress bar");
       return [=]() {
+        std::unique_ptr<motion::BvhRetargeter> onto;
+        if (!bvh_skeleton->empty()) onto = std::make_unique<motion::BvhRetargeter>(*bvh_skeleton, *bvh_map);
         Motion a = load_motion(*motion);
         DrawOptions d;
         d.width = *width;
@@ -59,6 +67,11 @@ Command render_cmd(
                      samples.empty() ? 0 : 16000, samples.empty() ? AudioSource() : audio_from_buffer(samples.data(), int64_t(samples.size())),
                      d, v, !*quiet);
         std::printf("wrote %s (%lld frames)\n", out->c_str(), (long long)a.n_frames());
+        if (onto) {
+          const std::string bvh = std::filesystem::path(*out).replace_extension(".bvh").string();
+          onto->write(bvh, a.keypoints, *a.skeleton, a.fps);
+          std::printf("wrote %s (%s)\n", bvh.c_str(), onto->describe().c_str());
+        }
         return 0;
       };
     });

@@ -8,6 +8,7 @@
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "io/npy.h"
+#include "motion/convert.h"
 
 namespace ha2g {
 
@@ -149,6 +150,14 @@ void write_motion_npy(const std::string& path, const Motion& m) {
 }
 
 Motion load_motion(const std::string& path, BoneLengths lengths) {
+  if (motion::is_motion_file(path)) {  // BVH / SMPL-X: keypoints with the detected joint map
+    motion::KeypointClip kc = motion::load_motion_keypoints(path, ted_expressive());
+    Motion m;
+    m.skeleton = &ted_expressive();
+    m.fps = kc.fps;
+    m.keypoints = kc.keypoints;
+    return m;
+  }
   const bool is_npy = path.size() >= 4 && path.compare(path.size() - 4, 4, ".npy") == 0;
   if (is_npy) {
     torch::Tensor t = load_npy(path).to(torch::kFloat32);

@@ -46,7 +46,8 @@ void write_json_array(std::ostream& os, const torch::Tensor& t);
 void write_motion_npy(const std::string& path, const Motion& m);
 
 // Reads gestures.json (ours) or an .npy of keypoints (T, J, 3) / (T, 3J), or of normalized vectors
-// (T, 3B) / (T, B, 3) as the model and datasets store them. Validates every shape; Error naming `path`.
+// (T, 3B) / (T, B, 3) as the model and datasets store them; a .bvh or SMPL-X .npz becomes TED-Expressive
+// keypoints at its own frame rate (motion/convert.h, joint map detected). Validates every shape; Error naming `path`.
 Motion load_motion(const std::string& path, BoneLengths lengths = BoneLengths::published);
 
 }  // namespace ha2g
