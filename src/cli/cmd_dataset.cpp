@@ -6,6 +6,7 @@
 #include "cli/asr_args.h"
 #include "cli/command.h"
 #include "common/error.h"
+#include "data/beat2.h"
 #include "data/build.h"
 #include "data/store.h"
 #include "data/synth.h"
@@ -49,6 +50,9 @@ void print_vec(const char* name, const std::vector<double>& v, size_t n = 6) {
 
 struct BuildArgs {
   std::string clips, out, skeleton, normalize_with = "skeleton", resampler = "resampy";
+  std::string from = "clips", root, speakers, bvh_map, smplx_model;
+  int64_t max_clips = 0;
+  bool beat2_additional = false;
   bool overwrite = false, quiet = false, no_window_filter = false, no_clip_filter = false, float32_audio = false;
   double min_duration = 3.0;
   std::string words_from = "file";
@@ -72,6 +76,8 @@ void add_build_options(CLI::App* b, BuildArgs& a) {
       ->check(CLI::IsMember({"file", "asr", "align"}))
       ->default_val("file");
   add_asr_options(*b, a.asr);
+  b->add_option("--bvh-map", a.bvh_map, "joint map for .bvh keypoint files (beat | zeggs | genea | ha2g | YAML; default: detected)");
+  b->add_option("--smplx-model", a.smplx_model, "SMPL-X model .npz for .npz keypoint files (default: built-in rest skeleton)");
 }
 
 data::BuildOptions to_options(const BuildArgs& a) {
@@ -87,6 +93,8 @@ data::BuildOptions to_options(const BuildArgs& a) {
   o.progress = !a.quiet;
   o.words_from = a.words_from;
   o.asr = asr_options_from(a.asr, 0);
+  o.bvh_map = a.bvh_map;
+  o.smplx_model = a.smplx_model;
   return o;
 }
 
@@ -131,14 +139,22 @@ int run_info(const std::string& dir, bool json) {
 
 Command cmd("dataset",
             "Build, inspect or synthesize datasets (LMDB of 42-frame windows; see docs/datasets.md).\n"
-            "  build --clips DIR --out DIR   from a folder with clips.jsonl (wav + keypoints .npy + words per clip)\n"
+            "  build --clips DIR --out DIR   from a folder with clips.jsonl (wav + keypoints .npy/.bvh/.npz + words per clip)\n"
+            "  build --from beat2 ROOT --out DIR   from BEAT2 as distributed (smplxflame_30, wave16k, textgrid, split CSV)\n"
             "  info DIR                      sizes, vocabulary, statistics and the build report\n"
             "  synth --out DIR               a synthetic speech+gesture test corpus (espeak-ng), then built",
             [](CLI::App& app) {
               app.require_subcommand(1);
               auto ba = std::make_shared<BuildArgs>();
               CLI::App* b = app.add_subcommand("build", "Build a dataset from a folder of clips (clips.jsonl)");
-              b->add_option("--clips", ba->clips, "folder with clips.jsonl")->required();
+              b->add_option("--clips", ba->clips, "folder with clips.jsonl");
+              b->add_option("--from", ba->from, "clips (default: --clips DIR) | beat2 (ROOT laid out like BEAT2; docs/datasets.md)")
+                  ->check(CLI::IsMember({"clips", "beat2"}));
+              b->add_option("root", ba->root, "with --from beat2: the BEAT2 folder (beat_english_v2.0.0)");
+              b->add_option("--speakers", ba->speakers, "with --from beat2: speaker numbers to take, e.g. 2,4");
+              b->add_option("--max-clips", ba->max_clips, "with --from beat2: at most N takes per split")->check(CLI::Range(0, 1000000));
+              b->add_flag("--beat2-additional", ba->beat2_additional, "with --from beat2: also train on the 'additional' takes");
+              b->footer("Example: ha2g dataset build --from beat2 beat_english_v2.0.0 --speakers 2 --out beat2_scott");
               b->add_option("--out", ba->out, "output dataset folder")->required();
               add_build_options(b, *ba);
 
@@ -163,7 +179,26 @@ Command cmd("dataset",
               sy->add_flag("-q,--quiet", sa->quiet, "no progress output");
 
               return [=, &app]() -> int {
+                if (b->parsed() && ba->from == "beat2") {
+                  require(!ba->root.empty() && ba->clips.empty(), "--from beat2", "give the BEAT2 folder as ROOT (and no --clips)");
+                  data::Beat2Options bo;
+                  if (!ba->speakers.empty()) bo.speakers = data::parse_speaker_list(ba->speakers);
+                  bo.max_clips = ba->max_clips;
+                  bo.additional = ba->beat2_additional;
+                  auto listing = data::beat2_clips(ba->root, bo);
+                  std::printf("BEAT2 %s: %lld takes listed, %zu used (train %lld / val %lld / test %lld)\n", ba->root.c_str(),
+                              (long long)listing.report["takes"].get<int64_t>(), listing.clips.size(),
+                              (long long)listing.report["used"]["train"].get<int64_t>(),
+                              (long long)listing.report["used"]["val"].get<int64_t>(),
+                              (long long)listing.report["used"]["test"].get<int64_t>());
+                  print_counts("skipped takes", listing.report["skipped"]);
+                  auto report = data::build_dataset(listing.clips, ba->root, ba->out, to_options(*ba));
+                  print_report(report);
+                  std::printf("dataset written to %s\n", ba->out.c_str());
+                  return 0;
+                }
                 if (b->parsed()) {
+                  require(!ba->clips.empty() && ba->root.empty(), "dataset build", "give --clips DIR (or --from beat2 ROOT)");
                   auto report = data::build_dataset(ba->clips, ba->out, to_options(*ba));
                   print_report(report);
                   std::printf("dataset written to %s\n", ba->out.c_str());

@@ -18,6 +18,7 @@
 #include "common/progress.h"
 #include "data/clip_io.h"
 #include "io/npy.h"
+#include "motion/convert.h"
 
 namespace ha2g::data {
 namespace fs = std::filesystem;
@@ -61,9 +62,15 @@ std::vector<ClipSpec> read_manifest(const std::string& dir) {
     if (c.video.empty()) c.video = c.name;
     c.speaker = str("speaker", false);
     if (c.speaker.empty()) c.speaker = c.video;
-    require(j.contains("fps") && j["fps"].is_number(), where, "missing numeric \"fps\" (keypoint frame rate)");
-    c.fps = j["fps"].get<double>();
-    require(std::isfinite(c.fps) && c.fps > 0 && c.fps <= 1000, where, "\"fps\" must be in (0, 1000]");
+    // BVH and SMPL-X files carry their frame rate ("fps" then overrides it); .npy keypoints need one.
+    if (j.contains("fps") || !motion::is_motion_file(c.keypoints)) {
+      require(j.contains("fps") && j["fps"].is_number(), where, "missing numeric \"fps\" (keypoint frame rate)");
+      c.fps = j["fps"].get<double>();
+      require(std::isfinite(c.fps) && c.fps > 0 && c.fps <= 1000, where, "\"fps\" must be in (0, 1000]");
+    }
+    c.split = str("split", false);
+    require(c.split.empty() || c.split == "train" || c.split == "val" || c.split == "test", where,
+            "\"split\" must be train, val or test");
     c.transcript = str("transcript", false);
     if (!j.contains("words")) {
       // Checked by the build: only --words-from asr|align can do without.
@@ -88,8 +95,10 @@ std::vector<ClipSpec> read_manifest(const std::string& dir) {
 void write_manifest(const std::string& dir, const std::vector<ClipSpec>& clips) {
   write_file_atomic((fs::path(dir) / "clips.jsonl").string(), [&](std::ostream& o) {
     for (const auto& c : clips) {
-      nlohmann::json j{{"name", c.name}, {"audio", c.audio}, {"keypoints", c.keypoints}, {"fps", c.fps},
-                       {"video", c.video}, {"speaker", c.speaker}};
+      nlohmann::json j{{"name", c.name}, {"audio", c.audio}, {"keypoints", c.keypoints}, {"video", c.video},
+                       {"speaker", c.speaker}};
+      if (c.fps > 0) j["fps"] = c.fps;
+      if (!c.split.empty()) j["split"] = c.split;
       if (!c.transcript.empty()) j["transcript"] = c.transcript;
       if (!c.has_words()) {
         // no words: --words-from asr|align
@@ -218,8 +227,24 @@ struct PlannedClip {
   std::vector<PlannedWindow> windows;
 };
 
-torch::Tensor load_keypoints(const ClipSpec& c, const std::string& dir, const Skeleton*& sk, const BuildOptions& opt) {
+// The clip's raw keypoints and their frame rate (`fps`): an .npy at the manifest's "fps", or a BVH /
+// SMPL-X file at its own rate (or the manifest's, when given).
+torch::Tensor load_keypoints(const ClipSpec& c, const std::string& dir, const Skeleton*& sk, const BuildOptions& opt,
+                             double& fps, bool warn = false) {
   const std::string path = (fs::path(dir) / c.keypoints).string();
+  fps = c.fps;
+  if (motion::is_motion_file(path)) {
+    if (!sk) sk = &skeleton_by_name(opt.skeleton.empty() ? "ted_expressive" : opt.skeleton);
+    motion::SourceOptions so;
+    so.bvh_map = opt.bvh_map;
+    so.smplx_model = opt.smplx_model;
+    so.source_fps = c.fps;
+    so.fallback_fps = opt.geometry.fps;
+    so.warn = warn;  // once per clip, in the first pass
+    motion::KeypointClip kc = motion::load_motion_keypoints(path, *sk, so);
+    fps = kc.fps;
+    return kc.keypoints;
+  }
   auto t = load_npy(path);
   require(t.is_floating_point(), path, "keypoints must be floating point");
   t = t.to(torch::kFloat32);
@@ -294,7 +319,12 @@ void count(nlohmann::json& j, const std::string& key, int64_t n = 1) {
 }  // namespace
 
 nlohmann::json build_dataset(const std::string& clips_dir, const std::string& out_dir, const BuildOptions& opt) {
-  const auto specs = read_manifest(clips_dir);
+  return build_dataset(read_manifest(clips_dir), clips_dir, out_dir, opt);
+}
+
+nlohmann::json build_dataset(const std::vector<ClipSpec>& specs, const std::string& clips_dir, const std::string& out_dir,
+                             const BuildOptions& opt) {
+  require(!specs.empty(), clips_dir, "no clips to build from");
   const WindowGeometry& g = opt.geometry;
   require(opt.normalize_with == "skeleton" || opt.normalize_with == "dataset", "--normalize-with",
           "must be 'skeleton' or 'dataset'");
@@ -316,16 +346,17 @@ nlohmann::json build_dataset(const std::string& clips_dir, const std::string& ou
   // Pass A: raw keypoints → clip filters and the mean pose / dir vec of the training clips.
   std::vector<int> clip_ok(specs.size(), 0), clip_split(specs.size(), 0);
   std::vector<int64_t> clip_idx(specs.size(), 0);
+  std::vector<double> clip_fps(specs.size(), 0.0);
   std::unique_ptr<StatsAccumulator> acc;
   {
     Progress prog("scan clips", int64_t(specs.size()), opt.progress);
     for (size_t i = 0; i < specs.size(); ++i) {
       const auto& c = specs[i];
       clip_idx[i] = clip_counter[c.video]++;
-      clip_split[i] = split_of_clip(clip_idx[i], opt);
-      auto kp = load_keypoints(c, clips_dir, sk, opt);
+      clip_split[i] = c.split.empty() ? split_of_clip(clip_idx[i], opt) : c.split == "train" ? 0 : c.split == "val" ? 1 : 2;
+      auto kp = load_keypoints(c, clips_dir, sk, opt, clip_fps[i], /*warn=*/true);
       if (!acc) acc = std::make_unique<StatsAccumulator>(*sk);
-      ClipVerdict v = filter_clip(kp, c.fps, *sk, opt.clip_filter);
+      ClipVerdict v = filter_clip(kp, clip_fps[i], *sk, opt.clip_filter);
       if (v != ClipVerdict::kPass) {
         count(report["rejected_clips"], clip_verdict_name(v));
       } else {
@@ -358,8 +389,8 @@ nlohmann::json build_dataset(const std::string& clips_dir, const std::string& ou
       prog.step();
       if (!clip_ok[i]) continue;
       const auto& c = specs[i];
-      auto raw = load_keypoints(c, clips_dir, sk, opt);
-      const double duration = double(raw.size(0)) / c.fps;
+      auto raw = load_keypoints(c, clips_dir, sk, opt, clip_fps[i]);
+      const double duration = double(raw.size(0)) / clip_fps[i];
       auto kp = resample_pose_seq(raw, duration, g.fps);
       const int64_t K = kp.size(0);
       const std::vector<float> audio = load_clip_audio((fs::path(clips_dir) / c.audio).string(), g.sample_rate,
@@ -428,8 +459,9 @@ nlohmann::json build_dataset(const std::string& clips_dir, const std::string& ou
       for (const auto& pc : plan) {
         if (pc.split != sp) continue;
         const auto& c = specs[pc.spec];
-        auto raw = load_keypoints(c, clips_dir, sk, opt);
-        auto kp = resample_pose_seq(raw, double(raw.size(0)) / c.fps, g.fps);
+        double fps = 0;
+        auto raw = load_keypoints(c, clips_dir, sk, opt, fps);
+        auto kp = resample_pose_seq(raw, double(raw.size(0)) / fps, g.fps);
         auto dv = normalize_dir_vec_with(keypoints_to_dir_vec(kp, *sk).flatten(1), meta.norm_mean_dir_vec);
         auto audio_v = load_clip_audio((fs::path(clips_dir) / c.audio).string(), g.sample_rate, resampler,
                                        opt.audio_float16);

@@ -19,10 +19,12 @@ namespace ha2g::data {
 // Paths are relative to the manifest's folder. "words" may also be an inline array [[word, start, end], …].
 // "transcript" (a text file of the folder, or the text itself) is what --words-from align aligns; with
 // --words-from asr|align "words" may be absent.
-// "video" defaults to the name, "speaker" to the video.
+// "video" defaults to the name, "speaker" to the video. "keypoints" may be a BVH or SMPL-X .npz (by
+// extension; motion/convert.h), whose own frame rate is used unless "fps" is given. "split" (train, val,
+// test) overrides the published rule by clip index.
 struct ClipSpec {
-  std::string name, audio, keypoints, words_file, video, speaker, transcript;
-  double fps = 0;
+  std::string name, audio, keypoints, words_file, video, speaker, transcript, split;
+  double fps = 0;  // 0 = the motion file's own rate
   bool inline_words = false;
   std::vector<WindowRecord::Word> words;  // when inline
   int64_t line = 0;                       // manifest line, for messages
@@ -53,11 +55,16 @@ struct BuildOptions {
   std::string words_from = "file";
   asr::AsrOptions asr;
   int64_t map_size_bytes = int64_t(1) << 36;
+  std::string bvh_map;             // joint map for BVH keypoint files ("" = detected)
+  std::string smplx_model;         // SMPL-X model for .npz keypoint files ("" = the built-in rest skeleton)
 };
 
 // Builds `out_dir` from `clips_dir`. Returns the build report (also stored in the metadata):
 // counts of clips and windows per split and per rejection reason, and the filters applied.
 nlohmann::json build_dataset(const std::string& clips_dir, const std::string& out_dir, const BuildOptions& opt);
+// The same from clips listed in memory, with paths relative to `clips_dir` (e.g. a BEAT2 root; data/beat2.h).
+nlohmann::json build_dataset(const std::vector<ClipSpec>& clips, const std::string& clips_dir, const std::string& out_dir,
+                             const BuildOptions& opt);
 
 // Pieces of the build, exposed for tests and tools.
 // Number of windows of a K-frame clip: floor((K − window)/stride) + 1, 0 when K < window.
