@@ -78,7 +78,7 @@ MotionConvertReport convert_motion(const std::string& in, const std::string& out
   Motion m;
   m.skeleton = &sk;
   m.fps = opt.fps;
-  if (std::abs(src.fps - opt.fps) < 1e-9) {
+  if (std::abs(src.fps - opt.fps) < 1e-6 * opt.fps) {
     m.keypoints = src.keypoints;
     m.dir_vec = src.dir_vec;
     m.normalized = src.normalized;

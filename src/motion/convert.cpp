@@ -57,7 +57,10 @@ KeypointClip load_motion_keypoints(const std::string& path, const Skeleton& sk, 
     BvhClip clip = read_bvh(path);
     ResolvedMap map = resolve_for(clip.skeleton, opt.bvh_map, path);
     require_complete(map, sk, path);
-    const double header_fps = 1.0 / clip.frame_time;
+    // Frame times are written with 6–8 digits (0.008333, 0.06666667): a rate that close to a whole number
+    // is that whole number, so resampling to it is the identity.
+    double header_fps = 1.0 / clip.frame_time;
+    if (std::fabs(header_fps - std::round(header_fps)) < 1e-4 * header_fps) header_fps = std::round(header_fps);
     out.fps = opt.source_fps > 0 ? opt.source_fps : header_fps;
     if (!clip.header_consistent()) {
       // Real headers lie (BEAT v1: 7669 frames at 120 fps declared over 957 lines at 15 fps): trust the lines.

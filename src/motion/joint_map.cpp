@@ -73,7 +73,9 @@ std::string ha2g_map() {
   std::string s =
       "# ha2g's own BVH export (render/bvh.h): one joint per keypoint, named like it; a TED-Expressive export\n"
       "# has no 'head', a TED Gesture one no fingers or eyes.\nname: ha2g\n"
-      "units_per_metre: 100   # BvhOptions::scale\nup: auto\nforward: auto\nmissing_joints: ignore\njoints:\n";
+      "units_per_metre: 100   # BvhOptions::scale\n"
+      "# Fixed axes: its rest pose is the mean pose, whose spine leans (auto axes would tilt everything).\n"
+      "up: +y\nforward: +z\nmissing_joints: ignore\njoints:\n";
   for (const auto& k : keypoint_names()) s += "  " + k + ": " + k + "\n";
   return s;
 }
