@@ -60,8 +60,13 @@ ha2g_add_fuzz(fuzz_safetensors TORCH SOURCES ${HA2G_SRC}/io/safetensors.cpp ${HA
               LIBS nlohmann_json::nlohmann_json)
 ha2g_add_fuzz(fuzz_pickle TORCH SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io/zip_reader.cpp ${HA2G_FUZZ_COMMON}
               LIBS PkgConfig::LIBZIP nlohmann_json::nlohmann_json)
-ha2g_add_fuzz(fuzz_zip TORCH SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io/zip_reader.cpp ${HA2G_FUZZ_COMMON}
+ha2g_add_fuzz(fuzz_zip TORCH SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io/zip_reader.cpp ${HA2G_SRC}/io/zip_writer.cpp ${HA2G_FUZZ_COMMON}
               LIBS PkgConfig::LIBZIP nlohmann_json::nlohmann_json)
 ha2g_add_fuzz(fuzz_serve_request SOURCES ${HA2G_SRC}/serve/request.cpp ${HA2G_SRC}/audio/resample.cpp
               ${HA2G_SRC}/audio/wav.cpp ${HA2G_FUZZ_COMMON}
               LIBS PkgConfig::HTTPLIB PkgConfig::SOXR PkgConfig::SNDFILE nlohmann_json::nlohmann_json Threads::Threads)
+ha2g_add_fuzz(fuzz_bvh SOURCES ${HA2G_SRC}/motion/bvh.cpp ${HA2G_SRC}/motion/rotation.cpp ${HA2G_FUZZ_COMMON})
+ha2g_add_fuzz(fuzz_npz TORCH SOURCES ${HA2G_SRC}/io/npz.cpp ${HA2G_SRC}/io/npy.cpp ${HA2G_SRC}/io/zip_reader.cpp ${HA2G_SRC}/io/zip_writer.cpp
+              ${HA2G_SRC}/motion/smplx.cpp ${HA2G_SRC}/motion/smplx_tables.cpp ${HA2G_SRC}/motion/keypoints.cpp
+              ${HA2G_SRC}/motion/rotation.cpp ${HA2G_SRC}/skeleton/skeleton.cpp ${HA2G_SRC}/skeleton/tables.cpp
+              ${HA2G_FUZZ_COMMON} LIBS PkgConfig::LIBZIP nlohmann_json::nlohmann_json)
