@@ -792,7 +792,7 @@ TEST(MotionDataset, Beat2ConfigIsThePublishedTedExpressiveOne) {
   EXPECT_EQ(fs::path(b.wordembed_path).extension(), ".vec");
   b.name = e.name;
   b.wordembed_path = e.wordembed_path;
-  EXPECT_EQ(config_to_json(b).dump(), config_to_json(e).dump());
+  EXPECT_EQ(config_json(b).dump(), config_json(e).dump());
 }
 
 // clips.jsonl takes motion files as keypoints: a BVH (our conversion of the sample) and the SMPL-X npz,
