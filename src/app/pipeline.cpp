@@ -124,7 +124,8 @@ PipelineReport run_pipeline(const PipelineModel& pm, const std::vector<float>& s
   // reads them again: a small file).
   if (!opt.bvh_skeleton.empty()) {
     require(has_format(opt.formats, "bvh"), "--bvh-skeleton", "needs bvh among --formats");
-    motion::BvhRetargeter(opt.bvh_skeleton, opt.bvh_map);
+    const motion::BvhRetargeter check(opt.bvh_skeleton, opt.bvh_map);
+    (void)check;
   }
   for (const auto& f : opt.formats) parse_formats(f);
 
