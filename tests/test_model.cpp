@@ -2,7 +2,11 @@
 // model files, and parity of the network fixtures through the harness (skipped without ../shared).
 #include <torch/torch.h>
 
+#include <ATen/Parallel.h>
+
+#include <cmath>
 #include <fstream>
+#include <random>
 
 #include "common/error.h"
 #include "modelfile/model_file.h"
@@ -12,6 +16,7 @@
 #include "model/forward.h"
 #include "model/motion_ae.h"
 #include "model/gru.h"
+#include "model/gru_kernels.h"
 #include "model/ha2g_model.h"
 #include "model/weights.h"
 #include "parity/parity.h"
@@ -381,6 +386,92 @@ TEST(FastGru, RefusedWhenTraining) {
   // Auto uses the stock GRU while training (gradients flow).
   auto y = run_gru(gru, torch::randn({1, 5, 4}), GruBackend::Auto);
   EXPECT_TRUE(y.requires_grad());
+}
+
+TEST(FastGru, KernelsOfEveryInstructionSetMatchAReference) {
+  using namespace ha2g::kernels;
+  std::mt19937 rng(11);
+  std::normal_distribution<float> nd;
+  int tested = 0;
+  for (Isa isa : {Isa::Portable, Isa::Avx2, Isa::Avx512}) {
+    const GruKernels* k = gru_kernels_for(isa);
+    if (!k) continue;  // this CPU lacks it (the portable kernels always exist)
+    ++tested;
+    for (int64_t R : {1, 2, 3, 4, 5, 34})
+      for (int64_t N : {1, 7, 900})
+        for (int64_t K : {3, 17, 300}) {
+          const int64_t ldw = K + 5;  // a row stride wider than the row
+          std::vector<float> x(size_t(R * K)), w(size_t(N * ldw)), b(static_cast<size_t>(N)), y(size_t(R * N), 0.25f);
+          for (auto& v : x) v = nd(rng);
+          for (auto& v : w) v = nd(rng);
+          for (auto& v : b) v = nd(rng);
+          k->linear(x.data(), K, R, w.data(), ldw, N, K, b.data(), true, y.data(), N);
+          double worst = 0;
+          for (int64_t r = 0; r < R; ++r)
+            for (int64_t n = 0; n < N; ++n) {
+              double s = 0.25 + b[size_t(n)];
+              for (int64_t q = 0; q < K; ++q) s += double(x[size_t(r * K + q)]) * w[size_t(n * ldw + q)];
+              worst = std::max(worst, std::abs(s - y[size_t(r * N + n)]) / (1.0 + std::sqrt(double(K))));
+            }
+          EXPECT_LT(worst, 2e-6) << k->name << " R " << R << " N " << N << " K " << K;
+        }
+    for (int64_t H : {1, 8, 300}) {
+      std::vector<float> gi(size_t(3 * H + k->pad)), gh(size_t(3 * H + k->pad)), h(size_t(H + k->pad)), out(size_t(H + k->pad));
+      for (auto& v : gi) v = 4 * nd(rng);
+      for (auto& v : gh) v = 4 * nd(rng);
+      for (auto& v : h) v = nd(rng);
+      gi[0] = 200.f, gh[1] = -200.f;  // saturated gates stay finite
+      k->gates(gi.data(), gh.data(), h.data(), out.data(), H);
+      for (int64_t j = 0; j < H; ++j) {
+        const double r = 1 / (1 + std::exp(-double(gi[size_t(j)] + gh[size_t(j)])));
+        const double z = 1 / (1 + std::exp(-double(gi[size_t(H + j)] + gh[size_t(H + j)])));
+        const double n = std::tanh(double(gi[size_t(2 * H + j)]) + r * gh[size_t(2 * H + j)]);
+        const double want = (h[size_t(j)] - n) * z + n;
+        EXPECT_NEAR(out[size_t(j)], want, 3e-7 * (1 + std::abs(want))) << k->name << " H " << H << " j " << j;
+      }
+    }
+  }
+  EXPECT_GE(tested, 1);
+}
+
+TEST(FastGru, EveryInstructionSetMatchesStockGru) {
+  using namespace ha2g::kernels;
+  const Isa before = gru_kernels_isa();
+  torch::manual_seed(12);
+  torch::nn::GRU gru(torch::nn::GRUOptions(45, 300).num_layers(2).batch_first(true).bidirectional(true));
+  gru->eval();
+  torch::NoGradGuard ng;
+  auto x = torch::randn({3, 34, 45});
+  auto stock = std::get<0>(gru->forward(x));
+  for (Isa isa : {Isa::Portable, Isa::Avx2, Isa::Avx512}) {
+    if (!set_gru_kernels(isa)) continue;
+    auto fast = fast_gru_forward(gru, x);
+    EXPECT_LT((fast - stock).abs().max().item<double>(), 2e-6) << gru_kernels().name;
+  }
+  set_gru_kernels(before);
+}
+
+TEST(FastGru, SameBitsOnOneThreadAndTwo) {
+  // Each output is one fixed sequence of operations, whatever the split of directions and batch rows.
+  torch::manual_seed(13);
+  torch::nn::GRU gru(torch::nn::GRUOptions(10, 40).num_layers(2).batch_first(true).bidirectional(true));
+  torch::nn::GRU uni(torch::nn::GRUOptions(10, 40).num_layers(1).batch_first(true));
+  gru->eval();
+  uni->eval();
+  torch::NoGradGuard ng;
+  const int threads = at::get_num_threads();
+  for (int64_t B : {1, 16}) {
+    auto x = torch::randn({B, 34, 10});
+    at::set_num_threads(1);
+    auto a = fast_gru_forward(gru, x), ua = fast_gru_forward(uni, x);
+    at::set_num_threads(2);
+    auto b = fast_gru_forward(gru, x), ub = fast_gru_forward(uni, x);
+    EXPECT_TRUE(torch::equal(a, b)) << "batch " << B;
+    EXPECT_TRUE(torch::equal(ua, ub)) << "batch " << B;
+    // A row's result does not depend on the other rows of its batch.
+    EXPECT_TRUE(torch::equal(fast_gru_forward(gru, x.narrow(0, B - 1, 1)), b.narrow(0, B - 1, 1)));
+  }
+  at::set_num_threads(threads);
 }
 
 // ---------------------------------------------------------------------------------------------- weights

@@ -2,6 +2,8 @@
 ha2g_add_lib(ha2g_model SOURCES
   config.cpp
   gru.cpp
+  gru_kernels.cpp
+  gru_kernels_portable.cpp
   audio_encoder.cpp
   text_encoder.cpp
   generator.cpp
@@ -11,3 +13,18 @@ ha2g_add_lib(ha2g_model SOURCES
   forward.cpp
   weights.cpp
   DEPS ha2g_skeleton ha2g_common yaml-cpp)
+
+# The fast GRU kernels: one source (gru_kernels_impl.h) built per instruction set, chosen at run time
+# (gru_kernels.cpp). These files include no torch header, so they skip the precompiled header (whose
+# flags differ). fp-contract lets the vector multiply-adds become FMAs.
+set(ha2g_kernel_flags -O3 -ffp-contract=fast)
+set_source_files_properties(gru_kernels.cpp gru_kernels_portable.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON
+  COMPILE_OPTIONS "${ha2g_kernel_flags}")
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  target_sources(ha2g_model PRIVATE gru_kernels_avx2.cpp gru_kernels_avx512.cpp)
+  set_source_files_properties(gru_kernels_avx2.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON
+    COMPILE_OPTIONS "${ha2g_kernel_flags};-mavx2;-mfma")
+  set_source_files_properties(gru_kernels_avx512.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON
+    COMPILE_OPTIONS "${ha2g_kernel_flags};-mavx512f;-mavx2;-mfma")
+  set_source_files_properties(gru_kernels.cpp PROPERTIES COMPILE_DEFINITIONS HA2G_KERNELS_X86=1)
+endif()
