@@ -17,6 +17,32 @@
 
 namespace ha2g {
 
+namespace {
+
+// Chunks per batch of the audio encoder: large enough to batch its convolutions well, small enough that
+// memory stays bounded (its activations are ~10 MB per chunk).
+constexpr int64_t kChunkBatch = 8;
+
+torch::Tensor row(const torch::Tensor& t, int64_t i) { return t.defined() ? t.narrow(0, i, 1) : t; }
+
+// Row i of a batch's audio side, as the window of that chunk alone would have it.
+WindowAudio chunk_rows(const WindowAudio& a, int64_t i) {
+  WindowAudio r;
+  const AudioFeatures& f = a.features;
+  r.features.weight = row(f.weight, i);
+  r.features.low = row(f.low, i);
+  r.features.mid = row(f.mid, i);
+  r.features.high = row(f.high, i);
+  for (const auto& b : f.blend) r.features.blend.push_back(row(b, i));
+  r.features.style_logits = row(f.style_logits, i);
+  r.features.layer3 = row(f.layer3, i);
+  r.features.layer4 = row(f.layer4, i);
+  for (const auto& l : a.levels) r.levels.push_back(row(l, i));
+  return r;
+}
+
+}  // namespace
+
 ChunkGeometry chunk_geometry(const ModelConfig& cfg, const MelOptions& mel) {
   ChunkGeometry g;
   g.n_poses = cfg.n_poses;
@@ -138,19 +164,38 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
     const int64_t limit = opt.trim_to_audio ? plan.audio_frames : plan.total_frames;
     int64_t emitted = 0;
 
+    // The audio encoder does not depend on earlier chunks: it runs for a group of chunks in one batch
+    // (encode_window_audio), and each chunk's window gets its rows. The cascade then runs chunk by chunk
+    // (a chunk's seed poses are the previous chunk's output). The first group is a single chunk so that
+    // the first frames come out early; later groups are bounded so memory does not grow with the input.
+    int64_t g0 = 0, g1 = 0;
+    WindowAudio group_audio;
+    torch::Tensor group_text;
     for (int64_t i = 0; i < plan.n_chunks; ++i) {
-      // 70-frame slice; past the end of the input it is padded with silence (the spectrogram's floor).
+      if (i == g1) {
+        g0 = i;
+        g1 = std::min(plan.n_chunks, i + (i == 0 ? int64_t(1) : kChunkBatch));
+        const int64_t G = g1 - g0;
+        torch::Tensor slices = torch::full({G, cfg.n_mels, S}, silence, torch::kFloat32);
+        std::vector<int64_t> slots_all;
+        slots_all.reserve(size_t(G * n_poses));
+        for (int64_t c = g0; c < g1; ++c) {
+          // 70-frame slice; past the end of the input it is padded with silence (the spectrogram's floor).
+          const int64_t c0 = plan.spec_start[size_t(c)];
+          const int64_t avail = std::clamp<int64_t>(T - c0, 0, S);
+          if (avail > 0) slices[c - g0].narrow(1, 0, avail).copy_(spec_cpu.narrow(1, c0, avail));
+          std::vector<int64_t> slots(size_t(n_poses), 0);
+          if (!opt.words.empty() && opt.word_index) slots = chunk_word_slots(opt.words, opt.word_index, c, geo);
+          slots_all.insert(slots_all.end(), slots.begin(), slots.end());
+        }
+        group_text = torch::tensor(slots_all, torch::kInt64).view({G, n_poses});
+        group_audio = encode_window_audio(model, slices.to(dev), vid.repeat({G}));
+      }
       const int64_t s0 = plan.spec_start[size_t(i)];
-      torch::Tensor slice = torch::full({cfg.n_mels, S}, silence, torch::kFloat32);
-      const int64_t avail = std::clamp<int64_t>(T - s0, 0, S);
-      if (avail > 0) slice.narrow(1, 0, avail).copy_(spec_cpu.narrow(1, s0, avail));
-
-      std::vector<int64_t> slots(size_t(n_poses), 0);
-      if (!opt.words.empty() && opt.word_index) slots = chunk_word_slots(opt.words, opt.word_index, i, geo);
-      torch::Tensor text = torch::tensor(slots, torch::kInt64).unsqueeze(0);
+      torch::Tensor text = group_text.narrow(0, i - g0, 1);
 
       WindowInputs in;
-      in.spec = slice.unsqueeze(0).to(dev);
+      in.audio = chunk_rows(group_audio, i - g0);
       in.text = text.to(dev);
       in.vid = vid;
       in.seed = seed.to(dev);
