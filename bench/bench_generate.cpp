@@ -1,7 +1,10 @@
 // Benchmark: real-time factor of long-audio generation with the full-size model (hidden 300, 4 layers,
-// random weights) on 60 s of audio at batch 1, and the peak RSS. Usage:
+// random weights) on 60 s of audio at batch 1, the time to the first chunk's frames, and the peak RSS.
+// Usage:
 //   bench_generate [--seconds 60] [--words 1000] [--threads 0] [--backend auto|stock|fast] [--device cpu]
-// The published Python code gets 2.34x real time; the target here is >= 12x and < 400 MB peak RSS.
+//                  [--kernels best|avx512|avx2|portable]
+// Targets (issue #11): >= 25x real time, >= 8x the published code in the same run, < 300 MB peak RSS,
+// first frames in < 1 s.
 #include <sys/resource.h>
 
 #include <chrono>
@@ -13,6 +16,7 @@
 
 #include "common/runtime.h"
 #include "infer/generate.h"
+#include "model/gru_kernels.h"
 #include "model/ha2g_model.h"
 
 using namespace ha2g;
@@ -29,7 +33,7 @@ int main(int argc, char** argv) {
   double seconds = 60;
   int64_t n_words = 1000;
   int threads = 0;
-  std::string backend = "auto", device = "cpu";
+  std::string backend = "auto", device = "cpu", kern = "best";
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string k = argv[i], v = argv[i + 1];
     if (k == "--seconds") seconds = std::stod(v);
@@ -37,6 +41,7 @@ int main(int argc, char** argv) {
     else if (k == "--threads") threads = std::stoi(v);
     else if (k == "--backend") backend = v;
     else if (k == "--device") device = v;
+    else if (k == "--kernels") kern = v;
     else {
       std::fprintf(stderr, "unknown option %s\n", k.c_str());
       return 2;
@@ -44,6 +49,15 @@ int main(int argc, char** argv) {
   }
   try {
     use_all_cores(threads);
+    if (kern != "best") {
+      const kernels::Isa isa = kern == "avx512" ? kernels::Isa::Avx512
+                               : kern == "avx2" ? kernels::Isa::Avx2
+                                                : kernels::Isa::Portable;
+      if ((kern != "avx512" && kern != "avx2" && kern != "portable") || !kernels::set_gru_kernels(isa)) {
+        std::fprintf(stderr, "error: --kernels %s: not available on this CPU (best|avx512|avx2|portable)\n", kern.c_str());
+        return 2;
+      }
+    }
     ModelConfig cfg;  // published TED-Expressive sizes: hidden 300, 4 layers
     cfg.n_words = n_words;
     cfg.n_speakers = 1370;
@@ -65,8 +79,17 @@ int main(int argc, char** argv) {
     o.speaker = 1;
     // Warm-up (allocator, kernels), then the timed run.
     generate_from_audio(model, std::vector<float>(x.begin(), x.begin() + 16000 * 5), o);
+    // The timed run: what generate_from_audio does for input of at least one chunk (the log-mel of the
+    // whole input, then the chunks), spelled out to time the first chunk's frames.
     auto t0 = std::chrono::steady_clock::now();
-    GenerateResult r = generate_from_audio(model, x, o);
+    double first_s = 0;
+    MelOptions gm;
+    gm.n_mels = int(cfg.n_mels);
+    gm.float16_output = true;
+    const torch::Tensor gspec = log_mel_db_blockwise(x.data(), int64_t(x.size()), gm);
+    GenerateResult r = generate_from_spectrogram(model, gspec, int64_t(x.size()), 16000, o, [&](const ChunkTrace& c) {
+      if (c.index == 0) first_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    });
     if (dev.is_cuda()) torch::cuda::synchronize();
     double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     // Breakdown: the front-end alone.
@@ -98,9 +121,10 @@ int main(int argc, char** argv) {
     }
     std::printf(
         "bench_generate: %.0f s audio, %lld chunks, %lld frames, hidden %lld x %lld layers, %d threads, backend %s, "
-        "device %s: %.2f s -> %.1fx real time; peak RSS %.0f MB\n",
+        "device %s, kernels %s: %.2f s -> %.1fx real time; first frames after %.2f s; peak RSS %.0f MB\n",
         seconds, (long long)r.plan.n_chunks, (long long)r.normalized.size(0), (long long)cfg.hidden_size,
-        (long long)cfg.n_layers, torch::get_num_threads(), backend.c_str(), device.c_str(), el, seconds / el,
+        (long long)cfg.n_layers, torch::get_num_threads(), backend.c_str(), device.c_str(), kernels::gru_kernels().name,
+        el, seconds / el, first_s,
         peak_rss_mb());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

@@ -1,6 +1,8 @@
 // Benchmark: HA2G training iterations per second (full published TED-Expressive config, batch 96 by default)
 // on random inputs, before (epoch 0) and after the GAN warm-up (D step + GAN term).
 // Usage: bench_train [--batch N] [--iters N] [--threads N] [--device cpu|cuda] [--hidden N] [--layers N]
+#include <sys/resource.h>
+
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -65,6 +67,9 @@ int main(int argc, char** argv) {
                   epoch > cfg.loss_warmup ? "after warm-up (D step + GAN)" : "warm-up epochs (no D step)", s, 1.0 / s,
                   double(batch) / s);
     }
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    std::printf("bench_train: peak RSS %.0f MB\n", double(u.ru_maxrss) / 1024.0);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;
