@@ -466,7 +466,8 @@ TEST_F(ServeApi, StreamDeliversFramesPerChunkBeforeTheEnd) {
   const std::string audio = wav(10.0);
   httplib::Request req;
   req.method = "POST";
-  req.path = "/v1/gestures?stream=1&seed=9";
+  // asr=off: what is measured is the model's streaming (recognition first would delay every chunk alike).
+  req.path = "/v1/gestures?stream=1&seed=9&asr=off";
   const std::string boundary = "----ha2gtestboundary";
   req.body = "--" + boundary + "\r\nContent-Disposition: form-data; name=\"audio\"; filename=\"a.wav\"\r\n"
              "Content-Type: audio/wav\r\n\r\n" + slurp_file(audio) + "\r\n--" + boundary + "--\r\n";
@@ -796,7 +797,7 @@ TEST(ServeFaults, ClientVanishingMidStreamDoesNotStallTheServer) {
                            slurp_file(audio) + "\r\n--" + boundary + "--\r\n";
   {
     RawConnection raw(srv.port());
-    ASSERT_TRUE(raw.send("POST /v1/gestures?stream=1 HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + std::string(kToken) +
+    ASSERT_TRUE(raw.send("POST /v1/gestures?stream=1&asr=off HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + std::string(kToken) +
                          "\r\nContent-Type: multipart/form-data; boundary=" + boundary +
                          "\r\nContent-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body));
     std::string got = raw.read(60, "\"type\":\"frames\"");

@@ -368,7 +368,7 @@ void GestureServer::Impl::run_job(const std::shared_ptr<Job>& job) {
       // The CLI's rules: word timings as given, else the transcript aligned, else recognized (asr=false: none).
       WordsRequest wr;
       wr.words_text = job->words_text;
-      if (!job->words_name.empty()) wr.words_name = job->words_name;
+      if (!job->words_name.empty()) wr.words_name = "words (" + job->words_name + ")";
       wr.transcript = p.transcript;
       wr.transcript_is_text = true;  // a client's text is never opened as a server path
       wr.asr = p.asr;
@@ -614,9 +614,9 @@ void GestureServer::Impl::handle_result_file(const Request& req, Response& res) 
   std::shared_ptr<Result> r = store->find(id);
   if (!r) return send_error(res, 404, "no result " + id + " (finished results are kept for a while, then removed)");
   static const std::vector<std::string> files = {"gestures.json", "gestures.npy", "gestures.bvh", "gestures.mp4",
-                                                 "audio.wav", "speech.wav"};
+                                                 "words.json",    "audio.wav",    "speech.wav"};
   if (std::find(files.begin(), files.end(), name) == files.end())
-    return send_error(res, 404, "no file '" + name + "' (results have gestures.json/.npy/.bvh/.mp4 and the audio)");
+    return send_error(res, 404, "no file '" + name + "' (results have gestures.json/.npy/.bvh/.mp4, words.json and the audio)");
   const std::string path = r->dir + "/" + name;
   const bool is_audio = name == "audio.wav" || name == "speech.wav";
   if (!r->complete && !is_audio) return send_error(res, 409, "result " + id + " is still being generated");
