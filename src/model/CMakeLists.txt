@@ -8,6 +8,7 @@ ha2g_add_lib(ha2g_model SOURCES
   text_encoder.cpp
   generator.cpp
   discriminator.cpp
+  pose_conv.cpp
   motion_ae.cpp
   ha2g_model.cpp
   forward.cpp
