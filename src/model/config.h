@@ -18,6 +18,11 @@ enum class ZType { kSpeaker, kRandom, kNone };                 // z_type: speake
 enum class InputContext { kBoth, kAudio, kText, kNone };       // input_context: both | audio | text | none
 enum class AudioLevels { kAll, kHigh, kMid, kLow };            // audio_levels: all | high | mid | low
 enum class IdentityInput { kSpeaker, kFrames };                // identity: speaker | frames
+// model: the network (HA2G or one of the paper's baselines, docs/baselines.md); `trimodal` is accepted for
+// multimodal_context (the published name of the Trimodal baseline).
+enum class ModelKind { kHierarchy, kSeq2Seq, kSpeech2Gesture, kJointEmbedding, kMultimodalContext };
+// The FGD feature network: the dataset's published one, or explicitly one of the two.
+enum class FgdNet { kAuto, kMotionAE, kEmbeddingNet };  // net: auto | motion_ae | embedding_net
 // How the contrastive logits are formed from the distance d = ‖t_i − a_j‖ of L2-normalised rows.
 enum class ContrastiveLogits {
   kDataset,         // the published choice of the dataset: TED Gesture clamped, TED-Expressive plain
@@ -41,12 +46,22 @@ inline constexpr EnumName<IdentityInput> kIdentityNames[] = {{IdentityInput::kSp
 inline constexpr EnumName<ContrastiveLogits> kContrastiveLogitsNames[] = {{ContrastiveLogits::kDataset, "dataset"},
                                                                           {ContrastiveLogits::kInverse, "inverse"},
                                                                           {ContrastiveLogits::kInverseClamped, "inverse_clamped"}};
+inline constexpr EnumName<ModelKind> kModelKindNames[] = {{ModelKind::kHierarchy, "hierarchy"},
+                                                          {ModelKind::kSeq2Seq, "seq2seq"},
+                                                          {ModelKind::kSpeech2Gesture, "speech2gesture"},
+                                                          {ModelKind::kJointEmbedding, "joint_embedding"},
+                                                          {ModelKind::kMultimodalContext, "multimodal_context"},
+                                                          {ModelKind::kMultimodalContext, "trimodal"}};
+inline constexpr EnumName<FgdNet> kFgdNetNames[] = {
+    {FgdNet::kAuto, "auto"}, {FgdNet::kMotionAE, "motion_ae"}, {FgdNet::kEmbeddingNet, "embedding_net"}};
 // The table of an enum type (overloads used by the generic config code).
 inline const auto& enum_names(ZType) { return kZTypeNames; }
 inline const auto& enum_names(InputContext) { return kInputContextNames; }
 inline const auto& enum_names(AudioLevels) { return kAudioLevelsNames; }
 inline const auto& enum_names(IdentityInput) { return kIdentityNames; }
 inline const auto& enum_names(ContrastiveLogits) { return kContrastiveLogitsNames; }
+inline const auto& enum_names(ModelKind) { return kModelKindNames; }
+inline const auto& enum_names(FgdNet) { return kFgdNetNames; }
 template <class E>
 const char* enum_name(E v) {
   for (const auto& e : enum_names(v))

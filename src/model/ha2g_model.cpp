@@ -32,6 +32,9 @@ ModelConfig resolved(ModelConfig cfg) {
 HA2GModelImpl::HA2GModelImpl(const ModelConfig& config) : cfg_(resolved(config)) {
   const ModelConfig& cfg = cfg_;
   validate_config(cfg, "model config");
+  require(cfg.model == ModelKind::kHierarchy, "model config",
+          std::string("model: ") + enum_name(cfg.model) +
+              " is one of the baselines (src/baselines, docs/baselines.md), not HA2G");
   require(cfg.n_words >= 1, "model config", "n_words (word vocabulary size) must be set (> 0) to build a model");
   const bool need_speakers = cfg.z_type == ZType::kSpeaker || cfg.identity == IdentityInput::kSpeaker;
   require(!need_speakers || cfg.n_speakers >= 1, "model config",
