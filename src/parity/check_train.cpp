@@ -8,6 +8,7 @@
 #include "model/ha2g_model.h"
 #include "model/weights.h"
 #include "parity/checks.h"
+#include "parity/train_checks.h"
 #include "train/train_step.h"
 
 namespace ha2g::parity {
@@ -19,37 +20,6 @@ std::vector<torch::Tensor> level_inputs(const Fixture& f, const std::string& ste
   return v;
 }
 
-// Published train mode with every dropout off (the fixture's note): GRU/TCN dropout via the config, the
-// hard-coded embedding dropout of each TextEncoderTCN and the discriminator GRU's 0.3 here.
-void disable_dropout(HA2GModel& m) {
-  for (auto& mod : m->modules(/*include_self=*/true)) {
-    if (auto* d = mod->as<torch::nn::Dropout>()) d->options.p(0.0);
-    if (auto* g = mod->as<torch::nn::GRU>()) {
-      g->options.dropout(0.0);
-      g->options_base.dropout(0.0);
-    }
-  }
-}
-
-// The Adam step rule: elements whose gradient exceeds the gate must match within the tolerance; the
-// others (sign of a tiny gradient can flip between implementations, moving the parameter by up to 2·lr)
-// within 2·lr + tolerance.
-void check_adam(Report& r, const Fixture& f, const std::string& key, const torch::Tensor& got,
-                const torch::Tensor& grad_ref, double gate, double lr) {
-  const torch::Tensor& exp = f.out(key.substr(4));
-  double tol = f.tol(key, 2.5e-6);
-  std::string name = key.substr(4);  // drop "out."
-  if (got.sizes() != exp.sizes() || grad_ref.sizes() != exp.sizes()) {
-    r.check(name, got, exp, tol);
-    return;
-  }
-  auto big = grad_ref.abs() > gate;
-  auto g = got.detach().cpu().to(torch::kFloat64), e = exp.to(torch::kFloat64);
-  r.check(name + " [|grad|>gate]", g.masked_select(big), e.masked_select(big), tol);
-  if ((~big).any().item<bool>())
-    r.check(name + " [small grad]", g.masked_select(~big), e.masked_select(~big), 2 * lr + tol);
-}
-
 }  // namespace
 
 void check_train_step(const Fixture& f, Report& r) {
@@ -58,7 +28,7 @@ void check_train_step(const Fixture& f, Report& r) {
   StateDict sd;
   for (const auto& [k, v] : f.weights) sd[k.substr(2)] = v;  // "w.audio.x" → "audio.x"
   load_state_dict(*model, sd, f.path);
-  disable_dropout(model);
+  disable_dropout(*model);  // the published train mode with every dropout off (the fixture's note)
   model->train();
   const int L = model->n_levels();
 

@@ -33,4 +33,10 @@ void check_diversity(const Fixture&, Report&);
 void check_bc_motion(const Fixture&, Report&);
 // check_import.cpp — published checkpoint import
 void check_official_checkpoint(const Fixture&, Report&);
+// check_baselines.cpp — the paper's baselines and the TED Gesture FGD network (parity/baselines/)
+void check_baseline_seq2seq(const Fixture&, Report&);
+void check_baseline_speech2gesture(const Fixture&, Report&);
+void check_baseline_joint_embed(const Fixture&, Report&);
+void check_baseline_trimodal(const Fixture&, Report&);
+void check_embedding_net_fgd(const Fixture&, Report&);
 }  // namespace ha2g::parity

@@ -22,6 +22,11 @@ const std::pair<const char*, CheckFn> kCheckers[] = {
     {"diversity", check_diversity},
     {"bc_motion", check_bc_motion},
     {"official_checkpoint", check_official_checkpoint},
+    {"baseline_seq2seq", check_baseline_seq2seq},
+    {"baseline_speech2gesture", check_baseline_speech2gesture},
+    {"baseline_joint_embed", check_baseline_joint_embed},
+    {"baseline_trimodal", check_baseline_trimodal},
+    {"embedding_net_fgd", check_embedding_net_fgd},
 };
 }  // namespace
 
