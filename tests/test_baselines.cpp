@@ -2,7 +2,9 @@
 // FGD network: shapes, the quirk switches both ways, and parity with ../shared/parity/baselines.
 #include <gtest/gtest.h>
 
+#include "baselines/baseline_model.h"
 #include "baselines/options.h"
+#include "common/error.h"
 #include "baselines/wav_encoder.h"
 #include "model/config.h"
 #include "parity/checks.h"
@@ -34,8 +36,8 @@ ModelConfig tiny(int64_t pose_dim = 27) {
 }
 
 TEST(Baselines, WavEncoderFrames) {
-  EXPECT_EQ(WavEncoder::frames_for(36267), 34);
-  EXPECT_EQ(WavEncoder::frames_for(0), 0);
+  EXPECT_EQ(WavEncoderImpl::frames_for(36267), 34);
+  EXPECT_EQ(WavEncoderImpl::frames_for(0), 1);  // the 1600-sample padding alone makes one frame
   WavEncoder w;
   w->eval();
   EXPECT_EQ(w->forward(torch::randn({2, 36267})).sizes(), (std::vector<int64_t>{2, 34, 32}));
@@ -155,6 +157,51 @@ TEST(Baselines, TrimodalShapesAndSlope) {
   Discriminator d = make_trimodal_discriminator(cfg);
   d->eval();
   EXPECT_EQ(d->forward(target).sizes(), (std::vector<int64_t>{2, 1}));
+}
+
+TEST(Baselines, WordSequencesFromSlots) {
+  // Row 0: words 5 5 7 (runs) with PAD gaps → SOS 5 7 EOS; row 1: 4 6 4 9 → longer, so it sorts first.
+  auto slots = torch::tensor({{0, 5, 5, 0, 7, 7}, {4, 6, 4, 9, 9, 0}}, torch::kInt64);
+  auto w = word_sequences(slots);
+  EXPECT_TRUE(torch::equal(w.order, torch::tensor({1, 0}, torch::kInt64)));
+  EXPECT_TRUE(torch::equal(w.lengths, torch::tensor({6, 4}, torch::kInt64)));
+  EXPECT_TRUE(torch::equal(w.text, torch::tensor({{1, 4, 6, 4, 9, 2}, {1, 5, 7, 2, 0, 0}}, torch::kInt64)));
+  EXPECT_THROW(word_sequences(torch::zeros({2, 3})), Error);  // float slots
+}
+
+TEST(Baselines, ModelOfEachKindGeneratesWindows) {
+  const int64_t B = 3;
+  BaselineInputs in;
+  in.spec = torch::rand({B, 128, 70}) * -80;
+  in.audio = torch::randn({B, 36267}) * 0.1;
+  in.words = torch::randint(0, 12, {B, 34}, torch::kInt64);
+  in.vid = torch::tensor({1, 2, 4}, torch::kInt64);
+  in.poses = torch::randn({B, 34, 27});
+  for (ModelKind k : {ModelKind::kSeq2Seq, ModelKind::kSpeech2Gesture, ModelKind::kJointEmbedding,
+                      ModelKind::kMultimodalContext}) {
+    auto cfg = tiny();
+    cfg.model = k;
+    BaselineModel m(cfg);
+    m->eval();
+    torch::NoGradGuard ng;
+    auto out = m->generate(in);
+    EXPECT_EQ(out.sizes(), (std::vector<int64_t>{B, 34, 27})) << enum_name(k);
+    EXPECT_TRUE(torch::isfinite(out).all().item<bool>()) << enum_name(k);
+    EXPECT_EQ(m->discriminator() != nullptr, k == ModelKind::kSpeech2Gesture || k == ModelKind::kMultimodalContext);
+    for (const auto& p : m->named_parameters())  // the published gen_dict / dis_dict prefixes
+      EXPECT_TRUE(p.key().rfind("gen.", 0) == 0 || p.key().rfind("dis.", 0) == 0) << p.key();
+    if (k == ModelKind::kSeq2Seq) {
+      // Rows come back in batch order (they are sorted by sentence length inside): permuting the batch
+      // permutes the windows.
+      auto perm = torch::tensor({2, 0, 1}, torch::kInt64);
+      auto p = in;
+      p.words = in.words.index_select(0, perm);
+      p.poses = in.poses.index_select(0, perm);
+      EXPECT_TRUE(torch::allclose(m->generate(p), out.index_select(0, perm), 1e-5, 1e-6));
+    }
+  }
+  auto cfg = tiny();
+  EXPECT_THROW(BaselineModel{cfg}, Error);  // model: hierarchy is HA2GModel
 }
 
 // ---------------------------------------------------------------- parity fixtures

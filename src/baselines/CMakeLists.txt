@@ -7,4 +7,5 @@ ha2g_add_lib(ha2g_baselines SOURCES
   embedding_net.cpp
   trimodal.cpp
   options.cpp
+  baseline_model.cpp
   DEPS ha2g_model ha2g_common)

@@ -1,6 +1,8 @@
 // ModelConfig → baseline network options.
 #include "baselines/options.h"
 
+#include "model/ha2g_model.h"
+
 namespace ha2g {
 
 namespace {
@@ -56,16 +58,8 @@ EmbeddingNetOptions fgd_embedding_options(const AeConfig& cfg) {
 }
 
 TrimodalGenerator make_trimodal_generator(const ModelConfig& cfg) {
-  auto o = PoseGeneratorOptions(config_pose_dim(cfg), cfg.n_words, cfg.n_speakers)
-      .word_embed_size(cfg.wordembed_dim)
-      .hidden_size(cfg.hidden_size)
-      .n_layers(cfg.n_layers)
-      .dropout(cfg.dropout_prob)
-      .input_context(cfg.input_context)
-      .z_type(cfg.z_type)
-      .z_size(cfg.z_size)
-      .speaker_embed_size(cfg.speaker_embed_size)
-      .feat_size(cfg.feat_size);
+  // HA2G's level generator options, on the whole pose (Trimodal is one level over every bone).
+  auto o = generator_options(cfg, 0).pose_dim(config_pose_dim(cfg));
   return TrimodalGenerator(o, leaky_true_slope(cfg));
 }
 
