@@ -86,11 +86,9 @@ void check_format(const TensorFile& tf, const std::string& path, const char* for
               std::to_string(kModelFileVersion) + ")");
 }
 
-}  // namespace
-
-void save_model_file(const std::string& path, HA2GModel& model, const ModelFileInfo& info, const SaveModelOptions& opt) {
-  const ModelConfig& cfg = model->config();
-  StateDict sd = state_dict(*model);
+// The model file of any network (HA2G or a baseline): its state dict and the config/vocabulary metadata.
+void save_model_tensors(const std::string& path, const ModelConfig& cfg, StateDict sd, const ModelFileInfo& info,
+                        const SaveModelOptions& opt) {
   if (!opt.include_discriminator)
     for (auto it = sd.begin(); it != sd.end();) it = it->first.rfind("dis.", 0) == 0 ? sd.erase(it) : std::next(it);
   require(info.words.empty() || int64_t(info.words.size()) == cfg.n_words, path,
@@ -118,8 +116,8 @@ void save_model_file(const std::string& path, HA2GModel& model, const ModelFileI
   save_safetensors(path, for_storage(sd, opt.float16), meta);
 }
 
-static LoadedModel load_model_impl(const std::string& path, torch::Device device, bool build) {
-  TensorFile tf = load_safetensors(path);
+// The metadata of a model file (format checked); the tensors stay in `tf`.
+LoadedModel read_model_meta(const TensorFile& tf, const std::string& path) {
   check_format(tf, path, kModelFileFormat);
   LoadedModel r;
   r.config = config_from_json(parse_meta_json(tf, "config", path, true), path + " (config metadata)");
@@ -142,7 +140,26 @@ static LoadedModel load_model_impl(const std::string& path, torch::Device device
           "speaker list has " + std::to_string(r.info.speakers.size()) + " entries, config n_speakers is " +
               std::to_string(r.config.n_speakers));
   r.has_discriminator = tf.meta("has_discriminator", "true") == "true";
+  return r;
+}
+
+}  // namespace
+
+void save_model_file(const std::string& path, HA2GModel& model, const ModelFileInfo& info, const SaveModelOptions& opt) {
+  save_model_tensors(path, model->config(), state_dict(*model), info, opt);
+}
+
+void save_baseline_file(const std::string& path, BaselineModel& model, const ModelFileInfo& info,
+                        const SaveModelOptions& opt) {
+  save_model_tensors(path, model->config(), state_dict(*model), info, opt);
+}
+
+static LoadedModel load_model_impl(const std::string& path, torch::Device device, bool build) {
+  TensorFile tf = load_safetensors(path);
+  LoadedModel r = read_model_meta(tf, path);
   if (!build) return r;
+  require(r.config.model == ModelKind::kHierarchy, path,
+          std::string("holds the baseline '") + enum_name(r.config.model) + "', not HA2G");
   r.model = HA2GModel(r.config);
   StateDict sd = tf.tensors;
   if (!r.has_discriminator)  // keep the freshly initialised D (inference does not use it)
@@ -154,6 +171,29 @@ static LoadedModel load_model_impl(const std::string& path, torch::Device device
 }
 
 LoadedModel load_model_file(const std::string& path, torch::Device device) { return load_model_impl(path, device, true); }
+
+LoadedBaseline load_baseline_file(const std::string& path, torch::Device device) {
+  TensorFile tf = load_safetensors(path);
+  LoadedModel m = read_model_meta(tf, path);
+  require(m.config.model != ModelKind::kHierarchy, path, "holds an HA2G model, not a baseline");
+  LoadedBaseline r;
+  r.config = m.config;
+  r.info = m.info;
+  r.model = BaselineModel(r.config);
+  StateDict sd = tf.tensors;
+  if (!m.has_discriminator && r.model->discriminator())  // keep the fresh D (inference does not use it)
+    for (auto& [k, v] : state_dict(*r.model->discriminator(), "dis.")) sd.emplace(k, v);
+  load_state_dict(*r.model, sd, path);
+  r.model->eval();
+  r.model->to(device);
+  return r;
+}
+
+ModelKind model_file_kind(const std::string& path) {
+  ModelConfig c;
+  read_model_file_info(path, &c);
+  return c.model;
+}
 
 ModelFileInfo read_model_file_info(const std::string& path, ModelConfig* config) {
   auto r = load_model_impl(path, torch::kCPU, false);

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "baselines/baseline_model.h"
 #include "model/config.h"
 #include "model/discriminator.h"
 #include "model/motion_ae.h"
@@ -47,6 +48,18 @@ struct LoadedModel {
 // Error (naming the file) for: not a safetensors file, wrong format/version, bad config JSON, vocabulary
 // sizes that do not match the tensors, any missing / unexpected / mis-shaped / non-finite tensor.
 LoadedModel load_model_file(const std::string& path, torch::Device device = torch::kCPU);
+// A baseline (model: seq2seq | speech2gesture | joint_embedding | multimodal_context) in the same format:
+// the state dict of BaselineModel ("gen.*", "dis.*"). Each loader refuses the other's kind with an Error.
+void save_baseline_file(const std::string& path, BaselineModel& model, const ModelFileInfo& info,
+                        const SaveModelOptions& opt = {});
+struct LoadedBaseline {
+  ModelConfig config;
+  BaselineModel model{nullptr};  // eval mode, on `device`
+  ModelFileInfo info;
+};
+LoadedBaseline load_baseline_file(const std::string& path, torch::Device device = torch::kCPU);
+// The `model:` kind a model file holds (reads the metadata only).
+ModelKind model_file_kind(const std::string& path);
 // Only the metadata (cheap: no model is built).
 ModelFileInfo read_model_file_info(const std::string& path, ModelConfig* config = nullptr);
 
