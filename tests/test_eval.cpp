@@ -1,5 +1,6 @@
 // Tests of the evaluation metrics: Fréchet distance, Diversity, Beat Consistency (hand cases, synthetic
 // motion with its own click audio) and the parity fixtures frechet / diversity / bc_motion.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
@@ -7,8 +8,10 @@
 
 #include "audio/features.h"
 #include "common/error.h"
+#include "data/loader.h"
 #include "data/store.h"
 #include "eval/beat.h"
+#include "eval/compare.h"
 #include "eval/evaluator.h"
 #include "eval/metrics.h"
 #include "parity/checks.h"
@@ -356,23 +359,33 @@ std::string tiny_dataset(const std::string& dir, int64_t n_val) {
   return dir;
 }
 
-TEST(Evaluate, TinyModelEndToEnd) {
-  torch::manual_seed(3);
-  auto dir = tiny_dataset(test::temp_dir("eval_ds") + "/ds", 20);
-  auto ds = data::Dataset::open(dir);
+// A small model for the tiny dataset, and fast evaluation settings (batches of 8, seed 5).
+ModelConfig tiny_config(const data::Dataset& ds, int64_t n_layers) {
   ModelConfig cfg;
   cfg.hidden_size = 8;
-  cfg.n_layers = 1;
-  cfg.n_words = ds->meta().words.size();
-  cfg.n_speakers = ds->meta().speakers.size();
-  HA2GModel model(cfg);
-  MotionAE ae(MotionAEOptions(126));
+  cfg.n_layers = n_layers;
+  cfg.n_words = ds.meta().words.size();
+  cfg.n_speakers = ds.meta().speakers.size();
+  return cfg;
+}
+EvalOptions tiny_options(int64_t diversity_groups) {
   EvalOptions o;
   o.batch_size = 8;
   o.progress = false;
   o.workers = 0;
   o.seed = 5;
-  o.diversity_groups = 3;
+  o.diversity_groups = diversity_groups;
+  return o;
+}
+
+TEST(Evaluate, TinyModelEndToEnd) {
+  torch::manual_seed(3);
+  auto dir = tiny_dataset(test::temp_dir("eval_ds") + "/ds", 20);
+  auto ds = data::Dataset::open(dir);
+  ModelConfig cfg = tiny_config(*ds, 1);
+  HA2GModel model(cfg);
+  MotionAE ae(MotionAEOptions(126));
+  EvalOptions o = tiny_options(3);
   auto rep = evaluate(model, ae, ds, {}, o);
   EXPECT_EQ(rep.windows, 16);  // 20 windows, batches of 8, the last partial one dropped
   EXPECT_EQ(rep.batches, 2);
@@ -407,6 +420,67 @@ TEST(Evaluate, TinyModelEndToEnd) {
   spk.speaker = 99;
   EXPECT_THROW(evaluate(model, ae, ds, {}, spk), Error);      // speaker out of range
   std::filesystem::remove_all(std::filesystem::path(dir).parent_path());
+}
+
+TEST(Compare, HA2GAndTheFourBaselinesOnTheSameWindows) {
+  torch::manual_seed(4);
+  auto dir = tiny_dataset(test::temp_dir("eval_cmp") + "/ds", 20);
+  auto ds = data::Dataset::open(dir);
+  ModelConfig cfg = tiny_config(*ds, 2);
+  cfg.s2g_width1 = 4;
+  cfg.s2g_width2 = 6;
+  cfg.s2g_width3 = 8;
+  cfg.context_gru_hidden = 8;
+  cfg.decoder_gru_hidden = 8;
+  cfg.decoder_gru_layers = 2;
+  cfg.conv_dis_hidden = 8;
+  MotionAE ae(MotionAEOptions(126));
+  EvalOptions o = tiny_options(2);
+  o.bc_sweep = true;
+  std::vector<CompareRow> rows;
+  HA2GModel h(cfg);
+  rows.push_back({"HA2G", "ha2g.safetensors", evaluate(h, ae, ds, {}, o)});
+  for (ModelKind k : {ModelKind::kSeq2Seq, ModelKind::kSpeech2Gesture, ModelKind::kJointEmbedding,
+                      ModelKind::kMultimodalContext}) {
+    ModelConfig c = cfg;
+    c.model = k;
+    BaselineModel m(c);
+    rows.push_back({enum_name(k), "m.safetensors", evaluate(m, ae, ds, {}, o)});
+  }
+  rows.push_back({"Ground truth", "",
+                  evaluate(cfg, [](const data::Batch& b, torch::Generator&) { return b.poses; }, ae, ds, {}, o)});
+  for (const auto& r : rows) {
+    EXPECT_EQ(r.report.windows, 16) << r.method;  // the same windows for every method
+    EXPECT_TRUE(std::isfinite(r.report.fgd.value)) << r.method;
+    EXPECT_EQ(r.report.sweep.size(), 30u) << r.method;
+  }
+  EXPECT_LT(rows.back().report.fgd.value, rows[0].report.fgd.value);  // the ground truth against itself
+  EXPECT_EQ(rows.back().report.l1, 0.0);
+  EXPECT_GT(rows[1].report.l1, 0.0);
+
+  const std::string out = std::filesystem::path(dir).parent_path().string();
+  const std::string md = compare_markdown(rows);
+  EXPECT_EQ(std::count(md.begin(), md.end(), '\n'), 2 + 6);  // header, rule, six rows
+  for (const auto& r : rows) EXPECT_NE(md.find("| " + r.method + " |"), std::string::npos) << r.method;
+  write_compare_csv(out + "/compare.csv", rows);
+  write_bc_curves_csv(out + "/bc.csv", rows);
+  std::ifstream f(out + "/bc.csv");
+  std::string header, line;
+  std::getline(f, header);
+  EXPECT_EQ(header, "threshold,HA2G,seq2seq,speech2gesture,joint_embedding,multimodal_context,Ground truth");
+  int n = 0;
+  while (std::getline(f, line)) ++n;
+  EXPECT_EQ(n, 30);
+  auto plot = bc_curves_plot(rows, "t");
+  ASSERT_EQ(plot.series.size(), 6u);
+  EXPECT_TRUE(plot.series.back().dashed);  // the ground truth
+  write_line_plot_png(out + "/bc.png", plot);
+  EXPECT_GT(std::filesystem::file_size(out + "/bc.png"), 1000u);
+  auto j = nlohmann::json::parse(compare_json(rows).dump());
+  EXPECT_EQ(j["methods"].size(), 6u);
+  rows[2].report.sweep.clear();  // a method evaluated without the sweep cannot be drawn
+  EXPECT_THROW(write_bc_curves_csv(out + "/bad.csv", rows), Error);
+  std::filesystem::remove_all(out);
 }
 
 TEST(Evaluate, AblationConfigMustMatchTheModel) {

@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "audio/audio.h"
+#include "cli/any_model.h"
 #include "cli/command.h"
 #include "common/atomic_file.h"
 #include "common/error.h"
@@ -42,8 +43,9 @@ struct EvalArgs {
 int run_evaluate(const EvalArgs& a) {
   use_all_cores(a.threads);
   const torch::Device dev = parse_device(a.device);
-  LoadedModel lm = load_model_file(a.model, dev);
-  const ModelConfig& mcfg = lm.config;
+  // HA2G or one of the baselines (docs/baselines.md): the same protocol, each network's evaluation call.
+  AnyModel m = load_any_model(a.model, dev);
+  const ModelConfig& mcfg = m.config();
   // Evaluation switches: the model's quirks (what it was trained with); an ablation/eval config may set the
   // evaluation-only ones and the batch size, but must describe the same network; --quirk overrides all.
   ModelConfig ecfg = mcfg;
@@ -73,7 +75,8 @@ int run_evaluate(const EvalArgs& a) {
   o.workers = a.workers;
   o.progress = !a.quiet;
   o.device = dev;
-  eval::EvalReport rep = eval::evaluate(lm.model, ae, ds, lm.info.words, o);
+  eval::EvalReport rep = m.evaluate(ae, ds, o);
+  rep.settings["model_kind"] = enum_name(mcfg.model);
   rep.settings["model"] = a.model;
   rep.settings["autoencoder"] = a.ae;
   if (!a.config.empty()) rep.settings["config"] = a.config;

@@ -147,6 +147,14 @@ void require_same_architecture(const ModelConfig& model_cfg, const ModelConfig& 
     require(a["n_ref_frames"] == b["n_ref_frames"], where, "n_ref_frames differs from the model's");
 }
 
+namespace {
+// The protocol's speakers: `speaker` for every window when ≥ 0, else uniform over 1..n_spk−1 from `gen`.
+torch::Tensor eval_speakers(const ModelConfig& cfg, int64_t B, int64_t speaker, torch::Generator& gen) {
+  return speaker >= 0 ? torch::full({B}, speaker, torch::TensorOptions().dtype(torch::kInt64))
+                      : draw_eval_speakers(cfg, B, gen);
+}
+}  // namespace
+
 WindowOutput generate_eval_batch(HA2GModel& model, const data::Batch& b, torch::Generator& gen,
                                  const ModelQuirks& quirks, int64_t speaker, torch::Device device) {
   const ModelConfig& cfg = model->config();
@@ -155,24 +163,69 @@ WindowOutput generate_eval_batch(HA2GModel& model, const data::Batch& b, torch::
   in.spec = b.mel.to(device);
   in.text = b.words.to(device);
   in.seed = b.poses.to(device);
-  in.vid = (speaker >= 0 ? torch::full({B}, speaker, torch::TensorOptions().dtype(torch::kInt64))
-                         : draw_eval_speakers(cfg, B, gen))
-               .to(device);
+  in.vid = eval_speakers(cfg, B, speaker, gen).to(device);
   WindowPolicy policy;
   policy.generator = &gen;
   policy.quirks = &quirks;
   return forward_window(model, in, policy);
 }
 
+BaselineInputs baseline_inputs(const data::Batch& b, torch::Device device) {
+  BaselineInputs in;
+  in.spec = b.mel.to(device);
+  in.audio = b.audio.to(device);
+  in.words = b.words.to(device);
+  in.vid = b.speaker.to(device);
+  in.poses = b.poses.to(device);
+  return in;
+}
+
+torch::Tensor generate_baseline_eval_batch(BaselineModel& model, const data::Batch& b, torch::Generator& gen,
+                                           int64_t speaker, torch::Device device) {
+  const ModelConfig& cfg = model->config();
+  const int64_t B = b.size();
+  BaselineInputs in = baseline_inputs(b, device);
+  if (cfg.model == ModelKind::kMultimodalContext && cfg.z_type == ZType::kSpeaker)
+    in.vid = eval_speakers(cfg, B, speaker, gen).to(device);
+  torch::Tensor eps;
+  if (cfg.model == ModelKind::kJointEmbedding)
+    eps = torch::randn({B, 32}, gen, torch::kFloat32).to(device);  // the ContextEncoder's 32-d z
+  else if (cfg.model == ModelKind::kMultimodalContext && cfg.z_type != ZType::kNone)
+    eps = torch::randn({B, cfg.z_size}, gen, torch::kFloat32).to(device);
+  return model->generate(in, eps);
+}
+
 EvalReport evaluate(HA2GModel& model, MotionAE& ae, std::shared_ptr<const data::Dataset> ds,
                     const std::vector<std::string>& model_words, const EvalOptions& opt) {
+  require(bool(model), "evaluate", "missing model");
+  model->eval();
+  return evaluate(
+      model->config(),
+      [&](const data::Batch& b, torch::Generator& g) {
+        return generate_eval_batch(model, b, g, opt.quirks, opt.speaker, opt.device).final_out();
+      },
+      ae, std::move(ds), model_words, opt);
+}
+
+EvalReport evaluate(BaselineModel& model, MotionAE& ae, std::shared_ptr<const data::Dataset> ds,
+                    const std::vector<std::string>& model_words, const EvalOptions& opt) {
+  require(bool(model), "evaluate", "missing model");
+  model->eval();
+  return evaluate(
+      model->config(),
+      [&](const data::Batch& b, torch::Generator& g) { return generate_baseline_eval_batch(model, b, g, opt.speaker, opt.device); },
+      ae, std::move(ds), model_words, opt);
+}
+
+EvalReport evaluate(const ModelConfig& cfg, const BatchGenerator& generate, MotionAE& ae,
+                    std::shared_ptr<const data::Dataset> ds, const std::vector<std::string>& model_words,
+                    const EvalOptions& opt) {
   const auto t_start = std::chrono::steady_clock::now();
-  require(bool(model) && bool(ae) && bool(ds), "evaluate", "missing model, autoencoder or dataset");
-  const ModelConfig& cfg = model->config();
+  require(bool(ae) && bool(ds), "evaluate", "missing autoencoder or dataset");
   const Skeleton& sk = config_skeleton(cfg);
   require(ds->skeleton().name == sk.name, ds->dir(),
           "dataset skeleton '" + ds->skeleton().name + "' does not match the model's '" + sk.name + "'");
-  require(ae->options.pose_dim() == cfg.pose_dim, "autoencoder",
+  require(ae->options.pose_dim() == config_pose_dim(cfg), "autoencoder",
           "FGD network is for pose dim " + std::to_string(ae->options.pose_dim()) + " but the model generates " +
               std::to_string(cfg.pose_dim) + " (" + sk.name + "); use the autoencoder trained on this dataset");
   require(cfg.n_poses == 34, "evaluate", "the FGD network needs 34-frame windows, the model has n_poses " +
@@ -216,7 +269,6 @@ EvalReport evaluate(HA2GModel& model, MotionAE& ae, std::shared_ptr<const data::
   lo.limit = opt.limit;
   data::Loader loader(ds, lo);
 
-  model->eval();
   ae->eval();
   torch::NoGradGuard ng;
   auto gen = at::make_generator<at::CPUGeneratorImpl>(derive_seed(opt.seed, SeedStream::kEvaluation));
@@ -240,8 +292,7 @@ EvalReport evaluate(HA2GModel& model, MotionAE& ae, std::shared_ptr<const data::
   while (auto b = loader.next()) {
     const int64_t B = b->size();
     auto target = b->poses.to(opt.device);
-    const WindowOutput w = generate_eval_batch(model, *b, gen, opt.quirks, opt.speaker, opt.device);
-    const auto out = w.final_out();
+    const auto out = generate(*b, gen);
     l1_sum += torch::l1_loss(out, target).item<double>() * double(B);
     real_f.push_back(ae->encode(target).to(torch::kCPU, torch::kFloat32));
     gen_f.push_back(ae->encode(out).to(torch::kCPU, torch::kFloat32));

@@ -5,11 +5,13 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "audio/features.h"
+#include "baselines/baseline_model.h"
 #include "eval/beat.h"
 #include "eval/metrics.h"
 #include "model/config.h"
@@ -74,10 +76,29 @@ struct EvalReport {
 WindowOutput generate_eval_batch(HA2GModel& model, const data::Batch& batch, torch::Generator& gen,
                                  const ModelQuirks& quirks, int64_t speaker = -1, torch::Device device = torch::kCPU);
 
+// A dataset batch as the baselines' inputs, on `device`.
+BaselineInputs baseline_inputs(const data::Batch& batch, torch::Device device);
+// The baselines' published evaluate_testset call on a batch of dataset windows: the ground-truth seed poses,
+// the speakers as for HA2G (uniform over 1..n_spk−1, or `speaker` when ≥ 0; multimodal_context reads them), then
+// the VAE epsilons of joint_embedding / multimodal_context, all drawn from `gen`. The caller puts the model in
+// eval mode; used by `ha2g evaluate` and the trainer's validation alike.
+torch::Tensor generate_baseline_eval_batch(BaselineModel& model, const data::Batch& batch, torch::Generator& gen,
+                                           int64_t speaker = -1, torch::Device device = torch::kCPU);
+
+// The final windows (B, 34, D) some network generates for a batch, drawing from `gen`.
+using BatchGenerator = std::function<torch::Tensor(const data::Batch&, torch::Generator&)>;
+
+// Runs the protocol for any network described by `cfg` (its sizes, n_words, n_speakers) generating with
+// `generate` (in eval mode). Errors as below.
+EvalReport evaluate(const ModelConfig& cfg, const BatchGenerator& generate, MotionAE& ae,
+                    std::shared_ptr<const data::Dataset> dataset, const std::vector<std::string>& model_words,
+                    const EvalOptions& opt);
 // Runs the protocol. The model and the autoencoder are put in eval mode. Error (never NaN) on: a split with
 // fewer than 2 usable windows, an autoencoder for another pose size, a dataset of another skeleton, a
 // speaker id out of range, a word vocabulary that does not fit the model.
 EvalReport evaluate(HA2GModel& model, MotionAE& ae, std::shared_ptr<const data::Dataset> dataset,
+                    const std::vector<std::string>& model_words, const EvalOptions& opt);
+EvalReport evaluate(BaselineModel& model, MotionAE& ae, std::shared_ptr<const data::Dataset> dataset,
                     const std::vector<std::string>& model_words, const EvalOptions& opt);
 
 // Structural config keys an evaluation config must share with the model (ablation configs: holistic,

@@ -1,0 +1,45 @@
+// A model file of either kind (HA2G or a baseline) for the commands that evaluate any of them
+// (`ha2g evaluate`, `ha2g compare`): loaded by what its metadata says, evaluated with its own call.
+#pragma once
+#include <string>
+
+#include "eval/evaluator.h"
+#include "modelfile/model_file.h"
+
+namespace ha2g::cli {
+
+struct AnyModel {
+  bool baseline = false;
+  LoadedModel ha2g;
+  LoadedBaseline base;
+  const ModelConfig& config() const { return baseline ? base.config : ha2g.config; }
+  const ModelFileInfo& info() const { return baseline ? base.info : ha2g.info; }
+  eval::EvalReport evaluate(MotionAE& ae, std::shared_ptr<const data::Dataset> ds, const eval::EvalOptions& o) {
+    return baseline ? eval::evaluate(base.model, ae, std::move(ds), base.info.words, o)
+                    : eval::evaluate(ha2g.model, ae, std::move(ds), ha2g.info.words, o);
+  }
+};
+
+inline AnyModel load_any_model(const std::string& path, torch::Device dev) {
+  AnyModel m;
+  m.baseline = model_file_kind(path) != ModelKind::kHierarchy;
+  if (m.baseline)
+    m.base = load_baseline_file(path, dev);
+  else
+    m.ha2g = load_model_file(path, dev);
+  return m;
+}
+
+// The method's name in tables: HA2G, Seq2Seq, Speech2Gesture, Joint Embedding, Trimodal.
+inline const char* method_name(ModelKind k) {
+  switch (k) {
+    case ModelKind::kHierarchy: return "HA2G";
+    case ModelKind::kSeq2Seq: return "Seq2Seq";
+    case ModelKind::kSpeech2Gesture: return "Speech2Gesture";
+    case ModelKind::kJointEmbedding: return "Joint Embedding";
+    case ModelKind::kMultimodalContext: return "Trimodal";
+  }
+  return "?";
+}
+
+}  // namespace ha2g::cli
