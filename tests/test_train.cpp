@@ -11,6 +11,7 @@
 #include "data/build.h"
 #include "data/loader.h"
 #include "data/synth.h"
+#include "eval/evaluator.h"
 #include "modelfile/model_file.h"
 #include "io/safetensors.h"
 #include "model/config.h"
@@ -414,3 +415,69 @@ TEST_F(TrainEndToEnd, MotionAutoencoderLearns) {
   auto net = load_fgd_net_file(o.out_dir + "/fgd_net.safetensors", torch::kCPU, &info);
   EXPECT_EQ(net->options.pose_dim(), 126);
 }
+
+// ---- the baselines through the same loop (configs/baselines/*_expressive.yml, shrunk) ----------------
+
+namespace {
+struct BaselineCase {
+  const char* config;
+  std::vector<std::string> sets;  // sizes small enough for a few seconds on 2 cores
+  ModelKind kind;
+};
+const BaselineCase kBaselineCases[] = {
+    {"seq2seq_expressive.yml", {"hidden_size=32", "learning_rate=0.002"}, ModelKind::kSeq2Seq},
+    {"speech2gesture_expressive.yml", {"s2g_width1=8", "s2g_width2=12", "s2g_width3=16", "learning_rate=0.002"},
+     ModelKind::kSpeech2Gesture},
+    {"joint_embed_expressive.yml",
+     {"hidden_size=32", "context_gru_hidden=32", "decoder_gru_hidden=32", "decoder_gru_layers=2", "learning_rate=0.002"},
+     ModelKind::kJointEmbedding},
+    {"trimodal_expressive.yml", {"hidden_size=32", "n_layers=2", "conv_dis_hidden=16", "learning_rate=0.002"},
+     ModelKind::kMultimodalContext},
+};
+}  // namespace
+
+class BaselineTrains : public TrainEndToEnd, public ::testing::WithParamInterface<BaselineCase> {};
+
+TEST_P(BaselineTrains, ValidationLossFalls) {
+  const BaselineCase& c = GetParam();
+  train::TrainOptions o = options(root + "/baseline_" + enum_name(c.kind), 3, 64, 16);
+  o.config = load_model_config(test::source_dir() + "/configs/baselines/" + c.config);
+  o.config_source = c.config;
+  for (const auto& s : c.sets) apply_config_override(o.config, s);
+  apply_config_override(o.config, "batch_size=8");
+  apply_config_override(o.config, "loss_warmup=1");  // the trimodal D step runs in the last epochs
+  auto s = train::run_training(o);
+  std::printf("%s: %s\n", enum_name(c.kind), s.line().c_str());
+  EXPECT_EQ(s.epochs_run, 3);
+  EXPECT_LT(s.final_val_loss, 0.9 * s.first_val_loss);
+  // The best model is a baseline file of the right kind, loadable, and refused by the HA2G loader.
+  auto b = load_baseline_file(o.out_dir + "/best.safetensors");
+  EXPECT_EQ(b.config.model, c.kind);
+  EXPECT_EQ(model_file_kind(o.out_dir + "/best.safetensors"), c.kind);
+  EXPECT_THROW(load_model_file(o.out_dir + "/best.safetensors"), Error);
+  // `ha2g evaluate`'s protocol on it (a fresh FGD network suffices to exercise it) scores the windows the
+  // validation scored; the kinds without random draws give exactly the validation L1 of the best epoch.
+  auto ds = data::Dataset::open(dataset);
+  MotionAE ae(MotionAEOptions(126));
+  eval::EvalOptions eo;
+  eo.split = ds->size("val") >= 2 ? "val" : "train";
+  eo.limit = 16;
+  eo.batch_size = std::min<int64_t>(8, std::min<int64_t>(16, ds->size(eo.split)));
+  eo.quirks = b.config.quirks;
+  eo.workers = 0;
+  eo.progress = false;
+  auto rep = eval::evaluate(b.model, ae, ds, b.info.words, eo);
+  EXPECT_GE(rep.windows, 2);
+  EXPECT_TRUE(std::isfinite(rep.fgd.value) && std::isfinite(rep.bc()) && std::isfinite(rep.diversity()));
+  if (c.kind == ModelKind::kSeq2Seq || c.kind == ModelKind::kSpeech2Gesture)
+    EXPECT_NEAR(rep.l1, b.info.training["val_loss"].get<double>(), 1e-5);
+  // The resume state continues the run.
+  o.resume = true;
+  o.epochs = 4;
+  auto r = train::run_training(o);
+  EXPECT_EQ(r.first_epoch, 3);
+  EXPECT_EQ(r.epochs_run, 1);
+}
+
+INSTANTIATE_TEST_SUITE_P(Kinds, BaselineTrains, ::testing::ValuesIn(kBaselineCases),
+                         [](const auto& info) { return std::string(enum_name(info.param.kind)); });

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <sstream>
 
@@ -28,40 +29,15 @@
 #include "train/checkpoint.h"
 #include "train/losses.h"
 #include "train/train_step.h"
+#include "train/train_baseline.h"
+#include "train/trainer_common.h"
 
 namespace ha2g::train {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
+using namespace detail;
 
 namespace {
-
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-std::string fmt(double v, int prec = 4) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*g", prec, v);
-  return b;
-}
-
-// JSON numbers must be finite; NaN/inf become null so every line stays parseable.
-nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
-
-// Fills the dataset-dependent sizes and checks the config against the dataset.
-ModelConfig finalize_config(ModelConfig cfg, const data::Dataset& ds, const std::string& where) {
-  const auto& meta = ds.meta();
-  require(config_skeleton(cfg).name == ds.skeleton().name, where,
-          "config dataset '" + cfg.dataset + "' does not match the data's skeleton '" + ds.skeleton().name + "'");
-  const int64_t nw = meta.words.size(), ns = meta.speakers.size();
-  if (cfg.n_words == 0) cfg.n_words = nw;
-  if (cfg.n_speakers == 0) cfg.n_speakers = ns;
-  require(cfg.n_words == nw, where,
-          "n_words " + std::to_string(cfg.n_words) + " differs from the dataset vocabulary (" + std::to_string(nw) + ")");
-  require(cfg.n_speakers == ns, where,
-          "n_speakers " + std::to_string(cfg.n_speakers) + " differs from the dataset's speakers (" + std::to_string(ns) + ")");
-  resolve_config(cfg);
-  validate_config(cfg, where);
-  return cfg;
-}
 
 // The skeleton for the physical loss: the mean direction the data was normalized with (config value,
 // else the dataset's), the published angle statistics.
@@ -90,16 +66,22 @@ struct ValResult {
   int64_t n = 0;
 };
 
-// Published evaluate_testset: the evaluation protocol's window generation (eval::generate_eval_batch: a
-// random speaker per sample, ε by quirks.eps_in_eval), L1 of the final level over all frames, the
-// reconstruction sum, FGD of the autoencoder latents when `ae` is given. Drawn from the validation stream of
-// (seed, epoch), so validation is reproducible and leaves the training random stream alone.
-ValResult validate(HA2GModel& model, data::Loader& loader, uint64_t seed, int64_t epoch, torch::Device dev,
-                   MotionAE* ae) {
-  const ModelConfig& cfg = model->config();
-  model->eval();
+// One validation batch generated: the final windows and, for HA2G, the reconstruction sum over its levels.
+struct ValOutput {
+  torch::Tensor out;
+  double huber = NAN;
+};
+using ValFn = std::function<ValOutput(const data::Batch&, at::Generator&)>;
+
+// Published evaluate_testset: each network's evaluation call on the validation windows (`gen_fn`), L1 over
+// all frames, the reconstruction sum where there is one, FGD of the autoencoder latents when `ae` is given.
+// Drawn from the validation stream of (seed, epoch), so validation is reproducible and leaves the training
+// random stream alone.
+ValResult validate(torch::nn::Module& net, data::Loader& loader, uint64_t seed, int64_t epoch, torch::Device dev,
+                   MotionAE* ae, const ValFn& gen_fn) {
+  net.eval();
   torch::NoGradGuard ng;
-  auto gen = at::make_generator<at::CPUGeneratorImpl>(derive_seed(seed, SeedStream::kValidation, uint64_t(epoch)));
+  at::Generator gen = at::make_generator<at::CPUGeneratorImpl>(derive_seed(seed, SeedStream::kValidation, uint64_t(epoch)));
   ValResult v;
   double l1 = 0, huber = 0;
   std::vector<torch::Tensor> real_f, gen_f;
@@ -107,14 +89,12 @@ ValResult validate(HA2GModel& model, data::Loader& loader, uint64_t seed, int64_
   while (auto b = loader.next()) {
     const int64_t bs = b->size();
     const torch::Tensor target = b->poses.to(dev);
-    const WindowOutput w = eval::generate_eval_batch(model, *b, gen, cfg.quirks, -1, dev);
-    l1 += torch::l1_loss(w.final_out(), target).item<double>() * double(bs);
-    std::vector<torch::Tensor> tg;
-    for (int k = 0; k < model->n_levels(); ++k) tg.push_back(level_target(cfg, k, target));
-    huber += reconstruction_loss(w.cascade.out, tg, cfg.huber_beta).item<double>() * double(bs);
+    const ValOutput w = gen_fn(*b, gen);
+    l1 += torch::l1_loss(w.out, target).item<double>() * double(bs);
+    huber += w.huber * double(bs);
     if (ae) {
       real_f.push_back((*ae)->encode(target).to(torch::kCPU));
-      gen_f.push_back((*ae)->encode(w.final_out()).to(torch::kCPU));
+      gen_f.push_back((*ae)->encode(w.out).to(torch::kCPU));
     }
     v.n += bs;
   }
@@ -123,37 +103,10 @@ ValResult validate(HA2GModel& model, data::Loader& loader, uint64_t seed, int64_
     v.huber = huber / double(v.n);
     if (ae && v.n >= 2) v.fgd = eval::frechet_distance(torch::cat(gen_f), torch::cat(real_f)).value;
   }
-  model->train();
+  net.train();
   return v;
 }
 
-// Keeps the metrics lines of epochs before `next_epoch` (a resumed run rewrites what follows).
-void trim_metrics(const std::string& path, int64_t next_epoch) {
-  std::error_code ec;
-  if (!fs::exists(path, ec)) return;
-  std::string text = read_file(path, size_t(1) << 30);
-  std::istringstream is(text);
-  std::string line, kept;
-  while (std::getline(is, line)) {
-    if (line.empty()) continue;
-    try {
-      auto j = nlohmann::json::parse(line);
-      if (j.contains("final")) continue;
-      if (j.value("epoch", int64_t(1) << 60) < next_epoch) kept += line + "\n";
-    } catch (...) {
-      // A torn last line from a crash: drop it.
-    }
-  }
-  write_bytes_atomic(path, kept);
-}
-
-void append_line(const std::string& path, const nlohmann::json& j) {
-  std::ofstream f(path, std::ios::app);
-  require(bool(f), path, "cannot open for appending");
-  f << j.dump() << "\n";
-  f.flush();
-  require(bool(f), path, "write failed");
-}
 
 std::string running_text(const std::map<std::string, double>& sums, int64_t n, double total) {
   if (n == 0) return "";
@@ -189,50 +142,28 @@ std::string TrainSummary::line() const {
   return s;
 }
 
-TrainSummary run_training(const TrainOptions& o) {
-  const auto t_start = Clock::now();
-  require(!o.data_dir.empty(), "--data", "no dataset given");
-  require(!o.out_dir.empty(), "--out", "no output folder given");
-  auto ds = data::Dataset::open(o.data_dir);
-  ModelConfig cfg0 = o.config;
-  if (o.epochs >= 0) cfg0.epochs = o.epochs;
-  const ModelConfig cfg = finalize_config(cfg0, *ds, o.config_source.empty() ? "config" : o.config_source);
-  const Skeleton sk = loss_skeleton(cfg, *ds);
-  const uint64_t seed = uint64_t(o.seed >= 0 ? o.seed : (cfg.random_seed >= 0 ? cfg.random_seed : 0));
-  const torch::Device dev = parse_device(o.device);
-  ensure_dir(o.out_dir);
-  const std::string last_path = (fs::path(o.out_dir) / "last.safetensors").string();
-  const std::string best_path = (fs::path(o.out_dir) / "best.safetensors").string();
-  const std::string metrics_path = (fs::path(o.out_dir) / "metrics.jsonl").string();
+// What the loop needs of one network (HA2G or a baseline): its whole state, its optimizers, its evaluation
+// call, one training iteration (the published ret dict and the total loss) and its model file.
+struct LoopNet {
+  torch::nn::Module* module = nullptr;
+  std::vector<NamedOptimizer> named;
+  ValFn validate;
+  std::function<std::pair<std::map<std::string, double>, double>(const data::Batch&, int64_t epoch)> step;
+  std::function<void(const std::string&, const ModelFileInfo&)> save;
+};
+
+// The published train_epochs schedule around any network: validate, keep best and periodic checkpoints,
+// train one epoch, save the resume state; metrics.jsonl.
+TrainSummary run_loop(const TrainOptions& o, const std::shared_ptr<const data::Dataset>& ds, const ModelConfig& cfg,
+                      const Skeleton& sk, uint64_t seed, torch::Device dev, const RunPaths& paths, LoopNet& net,
+                      Clock::time_point t_start) {
+  const std::string &last_path = paths.last, &best_path = paths.best, &metrics_path = paths.metrics;
   std::error_code ec;
-  if (o.resume)
-    require(fs::exists(last_path, ec), last_path, "nothing to resume (no training state in " + o.out_dir + ")");
-  else
-    require(!fs::exists(last_path, ec), o.out_dir,
-            "already holds a training run (last.safetensors): pass --resume to continue it or choose another --out");
-
-  torch::manual_seed(seed);
-  HA2GModel model(cfg);
-  {
-    // Every text encoder starts from the same word vectors (published: one pre-trained matrix).
-    EmbeddingReport rep;
-    auto emb = load_word_embeddings(cfg.wordembed_path, ds->meta().words, cfg.wordembed_dim, seed, &rep);
-    torch::NoGradGuard ng;
-    for (int k = 0; k < model->n_levels(); ++k)
-      if (model->generator(k)->text_encoder) model->generator(k)->text_encoder->embedding->weight.copy_(emb);
-    model->text->embedding->weight.copy_(emb);
-    if (!o.quiet) std::fprintf(stderr, "train: word embeddings: %s\n", rep.summary().c_str());
-  }
-  model->to(dev);
-  model->train();
-  Optimizers opt = make_optimizers(model, cfg);
-  auto named = named_optimizers(model, opt);
-
   TrainState st;
   st.best_metric_name = o.ae_path.empty() ? "val_loss" : "fgd";
   if (o.resume) {
-    st = load_train_state(last_path, *model, named);
-    model->train();
+    st = load_train_state(last_path, *net.module, net.named);
+    net.module->train();
     if (!o.quiet)
       std::fprintf(stderr, "train: resuming %s at epoch %lld\n", o.out_dir.c_str(), (long long)st.next_epoch);
   }
@@ -241,42 +172,12 @@ TrainSummary run_training(const TrainOptions& o) {
   if (!o.ae_path.empty()) {
     ae = load_fgd_net_file(o.ae_path, dev);
     ae->eval();
-    require(ae->options.pose_dim() == cfg.pose_dim, o.ae_path, "autoencoder pose_dim differs from the model's");
+    require(ae->options.pose_dim() == config_pose_dim(cfg), o.ae_path, "autoencoder pose_dim differs from the model's");
   }
 
-  const int workers = o.workers >= 0 ? o.workers : int(cfg.loader_workers);
-  data::LoaderOptions lo;
-  lo.split = "train";
-  lo.batch_size = cfg.batch_size;
-  lo.seed = seed;
-  lo.workers = workers;
-  lo.limit = o.limit_train;
-  data::Loader train_loader(ds, lo);
-  require(train_loader.num_batches() > 0, o.data_dir,
-          "the training split has " + std::to_string(train_loader.num_samples()) + " windows, fewer than one batch of " +
-              std::to_string(cfg.batch_size));
-  data::LoaderOptions vo = lo;
-  vo.split = "val";
-  vo.shuffle = false;
-  vo.limit = o.limit_val;
-  int64_t n_val = o.limit_val > 0 ? std::min(o.limit_val, ds->size("val")) : ds->size("val");
-  if (n_val < 2) {
-    // No usable validation split: validate on the training windows rather than not at all.
-    if (!o.quiet) std::fprintf(stderr, "train: warning: validation split has %lld windows; validating on training windows\n", (long long)n_val);
-    vo.split = "train";
-    vo.limit = o.limit_val > 0 ? o.limit_val : 0;
-    n_val = vo.limit > 0 ? std::min(vo.limit, ds->size("train")) : ds->size("train");
-  }
-  // Published validation uses the training batch size and drops the tail; a split smaller than one batch
-  // is validated as one smaller batch instead of not at all.
-  vo.batch_size = std::max<int64_t>(2, std::min<int64_t>(cfg.batch_size, n_val));
-  data::Loader val_loader(ds, vo);
-
-  if (o.resume)
-    trim_metrics(metrics_path, st.next_epoch);
-  else
-    write_bytes_atomic(metrics_path, "");
-  write_bytes_atomic((fs::path(o.out_dir) / "config.yml").string(), config_to_yaml(cfg));
+  Loaders loaders = make_loaders(ds, cfg, o, seed);
+  data::Loader &train_loader = *loaders.train, &val_loader = *loaders.val;
+  start_metrics(o, paths, st.next_epoch, cfg);
 
   ModelFileInfo info;
   info.words = ds->meta().words.words();
@@ -288,7 +189,7 @@ TrainSummary run_training(const TrainOptions& o) {
     ModelFileInfo i = info;
     i.training = {{"epoch", epoch}, {"val_loss", num(v.l1)}, {"val_fgd", num(v.fgd)}, {"dataset", o.data_dir},
                   {"seed", seed}, {"config_source", o.config_source}};
-    save_model_file(path, model, i);
+    net.save(path, i);
   };
 
   TrainSummary sum;
@@ -309,7 +210,7 @@ TrainSummary run_training(const TrainOptions& o) {
   bool first = true;
   for (int64_t epoch = st.next_epoch; epoch < cfg.epochs; ++epoch) {
     const auto t_epoch = Clock::now();
-    ValResult v = validate(model, val_loader, seed, epoch, dev, ae ? &ae : nullptr);
+    ValResult v = validate(*net.module, val_loader, seed, epoch, dev, ae ? &ae : nullptr, net.validate);
     if (first) sum.first_val_loss = v.l1;
     first = false;
     bool best = consider_best(v, epoch);
@@ -319,20 +220,17 @@ TrainSummary run_training(const TrainOptions& o) {
       save_model((fs::path(o.out_dir) / name).string(), epoch, v);
     }
 
-    model->train();
+    net.module->train();
     train_loader.start_epoch(epoch);
     Progress bar("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.epochs), train_loader.num_batches(),
                  o.progress);
     std::map<std::string, double> sums;
     double total = 0;
     int64_t iters = 0;
-    StepOptions so;
-    so.epoch = epoch;
-    so.skeleton = &sk;
     while (auto b = train_loader.next()) {
-      StepResult r = train_step(model, opt, batch_inputs(*b, dev), so);
-      for (const auto& [k, x] : r.ret) sums[k] += x;
-      total += r.total.item<double>();
+      auto [ret, t] = net.step(*b, epoch);
+      for (const auto& [k, x] : ret) sums[k] += x;
+      total += t;
       ++iters;
       bar.step(1, running_text(sums, iters, total));
     }
@@ -354,18 +252,15 @@ TrainSummary run_training(const TrainOptions& o) {
     append_line(metrics_path, j);
     st.next_epoch = epoch + 1;
     st.extra = {{"config", config_to_json(cfg)}, {"dataset", o.data_dir}, {"seed", seed}};
-    save_train_state(last_path, *model, named, st);
+    save_train_state(last_path, *net.module, net.named, st);
     sum.epochs.push_back(m);
     ++sum.epochs_run;
     sum.last_epoch = epoch;
-    if (!o.quiet)
-      std::fprintf(stderr, "epoch %lld: train loss %s, val loss %s%s, %s\n", (long long)epoch, fmt(m.train_loss).c_str(),
-                   fmt(m.val_loss).c_str(), m.val_fgd >= 0 ? (", FGD " + fmt(m.val_fgd)).c_str() : "",
-                   format_duration(m.seconds).c_str());
+    log_epoch(o, m);
   }
 
   // Ours: one more validation after the last epoch, so the final weights are measured (and can be best).
-  ValResult v = validate(model, val_loader, seed, cfg.epochs, dev, ae ? &ae : nullptr);
+  ValResult v = validate(*net.module, val_loader, seed, cfg.epochs, dev, ae ? &ae : nullptr, net.validate);
   if (first) sum.first_val_loss = v.l1;
   consider_best(v, cfg.epochs);
   sum.final_val_loss = v.l1;
@@ -381,6 +276,74 @@ TrainSummary run_training(const TrainOptions& o) {
   if (fs::exists(best_path, ec)) sum.best_path = best_path;
   sum.seconds = seconds_since(t_start);
   return sum;
+}
+
+TrainSummary run_training(const TrainOptions& o) {
+  const auto t_start = Clock::now();
+  require_paths(o);
+  auto ds = data::Dataset::open(o.data_dir);
+  ModelConfig cfg0 = o.config;
+  if (o.epochs >= 0) cfg0.epochs = o.epochs;
+  const ModelConfig cfg = finalize_config(cfg0, *ds, o.config_source.empty() ? "config" : o.config_source);
+  const Skeleton sk = loss_skeleton(cfg, *ds);
+  const uint64_t seed = uint64_t(o.seed >= 0 ? o.seed : (cfg.random_seed >= 0 ? cfg.random_seed : 0));
+  const torch::Device dev = parse_device(o.device);
+  const RunPaths paths = prepare_run_dir(o);
+  torch::manual_seed(seed);
+  // Every text encoder starts from the same word vectors (published: one pre-trained matrix).
+  EmbeddingReport rep;
+  auto emb = load_word_embeddings(cfg.wordembed_path, ds->meta().words, cfg.wordembed_dim, seed, &rep);
+  if (!o.quiet) std::fprintf(stderr, "train: word embeddings: %s\n", rep.summary().c_str());
+  LoopNet net;
+
+  if (cfg.model != ModelKind::kHierarchy) {
+    BaselineModel model(cfg);
+    set_word_embeddings(model, emb);
+    model->to(dev);
+    model->train();
+    auto opt = std::make_shared<BaselineOptimizers>(make_baseline_optimizers(model, cfg));
+    net.module = model.get();
+    net.named = opt->named(model);
+    net.validate = [model, dev](const data::Batch& b, at::Generator& g) mutable {
+      return ValOutput{eval::generate_baseline_eval_batch(model, b, g, -1, dev)};
+    };
+    net.step = [model, opt, dev](const data::Batch& b, int64_t epoch) mutable {
+      auto r = baseline_train_step(model, *opt, b, epoch, dev);
+      return std::make_pair(r.ret, r.total);
+    };
+    net.save = [model](const std::string& path, const ModelFileInfo& i) mutable { save_baseline_file(path, model, i); };
+    return run_loop(o, ds, cfg, sk, seed, dev, paths, net, t_start);
+  }
+
+  HA2GModel model(cfg);
+  {
+    torch::NoGradGuard ng;
+    for (int k = 0; k < model->n_levels(); ++k)
+      if (model->generator(k)->text_encoder) model->generator(k)->text_encoder->embedding->weight.copy_(emb);
+    model->text->embedding->weight.copy_(emb);
+  }
+  model->to(dev);
+  model->train();
+  auto opt = std::make_shared<Optimizers>(make_optimizers(model, cfg));
+  net.module = model.get();
+  net.named = named_optimizers(model, *opt);
+  net.validate = [model, dev](const data::Batch& b, at::Generator& g) mutable {
+    const ModelConfig& c = model->config();
+    const WindowOutput w = eval::generate_eval_batch(model, b, g, c.quirks, -1, dev);
+    const torch::Tensor target = b.poses.to(dev);
+    std::vector<torch::Tensor> tg;
+    for (int k = 0; k < model->n_levels(); ++k) tg.push_back(level_target(c, k, target));
+    return ValOutput{w.final_out(), reconstruction_loss(w.cascade.out, tg, c.huber_beta).item<double>()};
+  };
+  net.step = [model, opt, dev, sk](const data::Batch& b, int64_t epoch) mutable {
+    StepOptions so;
+    so.epoch = epoch;
+    so.skeleton = &sk;
+    StepResult r = train_step(model, *opt, batch_inputs(b, dev), so);
+    return std::make_pair(r.ret, r.total.item<double>());
+  };
+  net.save = [model](const std::string& path, const ModelFileInfo& i) mutable { save_model_file(path, model, i); };
+  return run_loop(o, ds, cfg, sk, seed, dev, paths, net, t_start);
 }
 
 // ---- motion autoencoder ---------------------------------------------------------------------------

@@ -1,0 +1,47 @@
+// Pieces of the training loop shared by HA2G (trainer.cpp) and the baselines (train_baseline.cpp): the run
+// folder and its resume rules, the loaders, the config checked against the data, the metrics file.
+#pragma once
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include "data/loader.h"
+#include "data/store.h"
+#include "model/config.h"
+#include "train/trainer.h"
+
+namespace ha2g::train::detail {
+
+std::string fmt(double v, int prec = 4);
+// JSON numbers must be finite; NaN/inf become null so every line stays parseable.
+nlohmann::json num(double v);
+double seconds_since(std::chrono::steady_clock::time_point t);
+
+// Fills the dataset-dependent sizes (n_words, n_speakers) and checks the config against the dataset.
+ModelConfig finalize_config(ModelConfig cfg, const data::Dataset& ds, const std::string& where);
+
+struct RunPaths {
+  std::string last, best, metrics;
+};
+// Error when --data or --out is empty.
+void require_paths(const TrainOptions& o);
+// Creates out_dir; Error when resuming without a run there, or starting over one.
+RunPaths prepare_run_dir(const TrainOptions& o);
+// Keeps the metrics lines of epochs before next_epoch when resuming (else empties the file); writes config.yml.
+void start_metrics(const TrainOptions& o, const RunPaths& p, int64_t next_epoch, const ModelConfig& cfg);
+void append_line(const std::string& path, const nlohmann::json& j);
+
+// The training loader (shuffled, drop_last) and the validation loader (the val split, or the training windows
+// when it has fewer than 2, in one batch of at most batch_size).
+struct Loaders {
+  std::unique_ptr<data::Loader> train, val;
+};
+Loaders make_loaders(const std::shared_ptr<const data::Dataset>& ds, const ModelConfig& cfg, const TrainOptions& o,
+                     uint64_t seed);
+
+// The one-line per-epoch log.
+void log_epoch(const TrainOptions& o, const EpochMetrics& m);
+
+}  // namespace ha2g::train::detail
