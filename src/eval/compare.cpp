@@ -11,17 +11,19 @@
 namespace ha2g::eval {
 
 namespace {
+// Empty for an undefined value (never a made-up 0); no "-0.000".
 std::string num(double v, int prec) {
   if (!std::isfinite(v)) return "";
+  if (std::abs(v) < 0.5 * std::pow(10.0, -prec)) v = 0.0;
   char b[64];
   std::snprintf(b, sizeof b, "%.*f", prec, v);
   return b;
 }
 
-double bc_of(const SweepPoint& p, bool with_mean) {
-  const auto& a = with_mean ? p.with_mean : p.without_mean;
-  return a.defined() ? a.value() : NAN;
-}
+// BC, NaN when no window had a motion beat (BeatAccumulator::value() says 0 then).
+double bc_value(const BeatAccumulator& a) { return a.defined() ? a.value() : NAN; }
+double bc_of(const SweepPoint& p, bool with_mean) { return bc_value(with_mean ? p.with_mean : p.without_mean); }
+double headline_bc(const EvalReport& e) { return bc_value(e.bc_headline_with_mean ? e.bc_with_mean : e.bc_without_mean); }
 
 void check_sweeps(const std::vector<CompareRow>& rows) {
   require(!rows.empty(), "compare", "no methods");
@@ -41,8 +43,8 @@ std::string compare_markdown(const std::vector<CompareRow>& rows) {
      << "|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : rows) {
     const auto& e = r.report;
-    os << "| " << r.method << " | " << num(e.fgd.value, 3) << " | " << num(e.bc(), 3) << " | "
-       << num(e.bc_with_mean.value(), 3) << " | " << num(e.bc_without_mean.value(), 3) << " | "
+    os << "| " << r.method << " | " << num(e.fgd.value, 3) << " | " << num(headline_bc(e), 3) << " | "
+       << num(bc_value(e.bc_with_mean), 3) << " | " << num(bc_value(e.bc_without_mean), 3) << " | "
        << num(e.diversity(), 3) << " | " << num(e.diversity_random.mean, 3) << " ± " << num(e.diversity_random.std, 3)
        << " | " << num(e.l1, 4) << " | " << e.windows << " |\n";
   }
@@ -55,8 +57,8 @@ void write_compare_csv(const std::string& path, const std::vector<CompareRow>& r
       "windows\n";
   for (const auto& r : rows) {
     const auto& e = r.report;
-    s += r.method + "," + num(e.fgd.value, 6) + "," + num(e.bc(), 6) + "," + num(e.bc_with_mean.value(), 6) + "," +
-         num(e.bc_without_mean.value(), 6) + "," + num(e.diversity(), 6) + "," + num(e.diversity_random.mean, 6) +
+    s += r.method + "," + num(e.fgd.value, 6) + "," + num(headline_bc(e), 6) + "," + num(bc_value(e.bc_with_mean), 6) +
+         "," + num(bc_value(e.bc_without_mean), 6) + "," + num(e.diversity(), 6) + "," + num(e.diversity_random.mean, 6) +
          "," + num(e.diversity_random.std, 6) + "," + num(e.diversity_batch, 6) + "," + num(e.l1, 6) + "," +
          std::to_string(e.windows) + "\n";
   }

@@ -18,6 +18,7 @@ struct CompareRow {
   EvalReport report;   // evaluated with bc_sweep
 };
 
+// Values that are undefined (no window with a motion beat: BC) are left empty.
 std::string compare_markdown(const std::vector<CompareRow>& rows);
 // "method,fgd,bc,bc_with_mean,bc_without_mean,diversity,diversity_random,diversity_random_std,
 // diversity_batch,l1,windows" (atomic write).
