@@ -1,4 +1,4 @@
-// `ha2g train` (HA2G on a built dataset, resumable) and `ha2g train-ae` (the FGD motion autoencoder).
+// `ha2g train` (HA2G or a baseline on a built dataset, resumable) and `ha2g train-ae` (the FGD motion autoencoder).
 #include <cstdio>
 
 #include "cli/command.h"
@@ -12,7 +12,8 @@ namespace {
 
 Command train_cmd(
     "train",
-    "Train HA2G on a dataset built with `ha2g dataset build`.\n"
+    "Train HA2G, or one of the paper's baselines (configs/baselines/*.yml: model seq2seq | speech2gesture |\n"
+    "joint_embedding | multimodal_context, docs/baselines.md), on a dataset built with `ha2g dataset build`.\n"
     "Writes <out>/best.safetensors (best validation metric: FGD with --ae, else the validation L1),\n"
     "<out>/checkpoint_NNN.safetensors every `checkpoint_every` epochs, <out>/last.safetensors (resume state:\n"
     "model, optimizers, epoch, RNG), <out>/metrics.jsonl (one JSON object per epoch) and <out>/config.yml.",
