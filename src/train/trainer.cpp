@@ -367,6 +367,9 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
   require(cfg.dataset == ds->skeleton().name, where,
           "config dataset '" + cfg.dataset + "' does not match the data's skeleton '" + ds->skeleton().name + "'");
   require(cfg.batch_size >= 2, where, "batch_size must be ≥ 2 (BatchNorm batch statistics)");
+  // The TED Gesture FGD network (EmbeddingNet, pose mode) has its training iteration (train_step_embed) but
+  // no loop here yet: asking for it is an error rather than silently training a MotionAE.
+  require(cfg.net != FgdNet::kEmbeddingNet, where, "net: embedding_net is not trainable by train-ae yet (issue #13)");
   const torch::Device dev = parse_device(o.device);
   ensure_dir(o.out_dir);
   torch::manual_seed(o.seed);
