@@ -53,7 +53,11 @@ endfunction()
 
 set(HA2G_FUZZ_COMMON ${HA2G_SRC}/common/error.cpp ${HA2G_SRC}/common/atomic_file.cpp)
 
-ha2g_add_fuzz(fuzz_wav SOURCES ${HA2G_SRC}/audio/wav.cpp ${HA2G_FUZZ_COMMON} LIBS PkgConfig::SNDFILE)
+set(HA2G_FUZZ_AUDIO ${HA2G_SRC}/audio/wav.cpp ${HA2G_SRC}/audio/stream.cpp ${HA2G_SRC}/audio/resample.cpp)
+ha2g_add_fuzz(fuzz_wav SOURCES ${HA2G_FUZZ_AUDIO} ${HA2G_FUZZ_COMMON} LIBS PkgConfig::SNDFILE PkgConfig::SOXR Threads::Threads)
+ha2g_add_fuzz(fuzz_media SOURCES ${HA2G_SRC}/media/container.cpp ${HA2G_SRC}/media/audio_input.cpp
+              ${HA2G_SRC}/media/video_input.cpp ${HA2G_FUZZ_AUDIO} ${HA2G_FUZZ_COMMON}
+              LIBS PkgConfig::FFMPEG PkgConfig::SNDFILE PkgConfig::SOXR Threads::Threads nlohmann_json::nlohmann_json)
 ha2g_add_fuzz(fuzz_words SOURCES ${HA2G_SRC}/text/words.cpp ${HA2G_SRC}/text/words_write.cpp ${HA2G_FUZZ_COMMON} LIBS nlohmann_json::nlohmann_json)
 ha2g_add_fuzz(fuzz_npy TORCH SOURCES ${HA2G_SRC}/io/npy.cpp ${HA2G_FUZZ_COMMON} LIBS nlohmann_json::nlohmann_json)
 ha2g_add_fuzz(fuzz_safetensors TORCH SOURCES ${HA2G_SRC}/io/safetensors.cpp ${HA2G_FUZZ_COMMON}
@@ -62,8 +66,7 @@ ha2g_add_fuzz(fuzz_pickle TORCH SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io
               LIBS PkgConfig::LIBZIP nlohmann_json::nlohmann_json)
 ha2g_add_fuzz(fuzz_zip TORCH SOURCES ${HA2G_SRC}/io/pickle.cpp ${HA2G_SRC}/io/zip_reader.cpp ${HA2G_SRC}/io/zip_writer.cpp ${HA2G_FUZZ_COMMON}
               LIBS PkgConfig::LIBZIP nlohmann_json::nlohmann_json)
-ha2g_add_fuzz(fuzz_serve_request SOURCES ${HA2G_SRC}/serve/request.cpp ${HA2G_SRC}/audio/resample.cpp
-              ${HA2G_SRC}/audio/wav.cpp ${HA2G_FUZZ_COMMON}
+ha2g_add_fuzz(fuzz_serve_request SOURCES ${HA2G_SRC}/serve/request.cpp ${HA2G_FUZZ_AUDIO} ${HA2G_FUZZ_COMMON}
               LIBS PkgConfig::HTTPLIB PkgConfig::SOXR PkgConfig::SNDFILE nlohmann_json::nlohmann_json Threads::Threads)
 ha2g_add_fuzz(fuzz_bvh SOURCES ${HA2G_SRC}/motion/bvh.cpp ${HA2G_SRC}/motion/rotation.cpp ${HA2G_FUZZ_COMMON})
 ha2g_add_fuzz(fuzz_npz TORCH SOURCES ${HA2G_SRC}/io/npz.cpp ${HA2G_SRC}/io/npy.cpp ${HA2G_SRC}/io/zip_reader.cpp ${HA2G_SRC}/io/zip_writer.cpp

@@ -48,7 +48,11 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
-    ha2g::Audio a = ha2g::decode_audio(std::string(reinterpret_cast<const char*>(data), size), "fuzz.wav", 1 << 20);
+    ha2g::AudioLimits lim;  // a compressed (FLAC/OGG) input may expand: keep what it can decode small
+    lim.max_seconds = 30;
+    lim.max_channels = 8;
+    lim.max_sample_rate = 192000;
+    ha2g::Audio a = ha2g::decode_audio(std::string(reinterpret_cast<const char*>(data), size), "fuzz.wav", lim, 1 << 22);
     if (a.channels > 1) (void)ha2g::downmix_mean(a);
   } catch (const ha2g::Error&) {
   }

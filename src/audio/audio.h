@@ -1,5 +1,6 @@
-// The audio front-end in one include: wav I/O, resampling, librosa-compatible mel/dB/onset features.
+// The audio front-end in one include: streaming input, wav I/O, resampling, librosa-compatible mel/dB/onset features.
 #pragma once
 #include "audio/features.h"
 #include "audio/resample.h"
+#include "audio/stream.h"
 #include "audio/wav.h"

@@ -1,4 +1,5 @@
-// resampy kaiser_best ports (0.2.2 and 0.4.2, bit-faithful accumulation order) and the soxr HQ option.
+// resampy kaiser_best ports (0.2.2 and 0.4.2, bit-faithful accumulation order) and the soxr HQ option,
+// one-shot and streamed (the one-shot form is the stream fed once).
 #include "audio/resample.h"
 
 #include <soxr.h>
@@ -54,14 +55,16 @@ SincFilter make_filter(const FilterParams& p) {
   return f;
 }
 
-// The resampy inner loop for one output range [t0, t1). y is float32 and every tap is accumulated as
-// fl32(y + w·x) in double, left wing (i increasing) then right wing (k increasing), as numba runs it.
-void resampy_range(const float* x, int64_t n_orig, float* y, const double* tau, int64_t t0, int64_t t1,
+// The resampy inner loop for `count` output samples at time registers tau[0..count). x holds the input
+// from absolute index x0 on (the streaming buffer); n_orig is the input length as far as the right wing
+// may reach. y is float32 and every tap is accumulated as fl32(y + w·x) in double, left wing (i
+// increasing) then right wing (k increasing), as numba runs it.
+void resampy_range(const float* x, int64_t x0, int64_t n_orig, float* y, const double* tau, int64_t count,
                    const std::vector<double>& win, const std::vector<double>& delta, int precision, double scale) {
   const int64_t nwin = int64_t(win.size());
   const int64_t index_step = int64_t(scale * precision);
-  for (int64_t t = t0; t < t1; ++t) {
-    const double time_register = tau[t];
+  for (int64_t j = 0; j < count; ++j) {
+    const double time_register = tau[j];
     const int64_t n = int64_t(time_register);
     double frac = scale * (time_register - double(n));
     double index_frac = frac * precision;
@@ -72,7 +75,7 @@ void resampy_range(const float* x, int64_t n_orig, float* y, const double* tau, 
     for (int64_t i = 0; i < i_max; ++i) {
       const int64_t k = offset + i * index_step;
       const double weight = win[size_t(k)] + eta * delta[size_t(k)];
-      acc = float(double(acc) + weight * double(x[n - i]));
+      acc = float(double(acc) + weight * double(x[n - i - x0]));
     }
     frac = scale - frac;
     index_frac = frac * precision;
@@ -82,69 +85,194 @@ void resampy_range(const float* x, int64_t n_orig, float* y, const double* tau, 
     for (int64_t i = 0; i < k_max; ++i) {
       const int64_t k = offset + i * index_step;
       const double weight = win[size_t(k)] + eta * delta[size_t(k)];
-      acc = float(double(acc) + weight * double(x[n + i + 1]));
+      acc = float(double(acc) + weight * double(x[n + i + 1 - x0]));
     }
-    y[t] = acc;
+    y[j] = acc;
   }
 }
 
-std::vector<float> resampy(const float* x, int64_t n, int sr_in, int sr_out, Resampler which) {
-  const double ratio = double(sr_out) / double(sr_in);
-  int64_t n_out;
-  if (which == Resampler::kResampy042)
-    n_out = int64_t(double(n * int64_t(sr_out)) / double(sr_in));  // resampy #111: n·sr_new/sr_orig
-  else
-    n_out = int64_t(double(n) * ratio);
-  const SincFilter& f = resampy_filter(which);
-  std::vector<double> win = f.half_window;
-  if (ratio < 1.0)
-    for (double& w : win) w *= ratio;
-  std::vector<double> delta(win.size(), 0.0);
-  for (size_t j = 0; j + 1 < win.size(); ++j) delta[j] = win[j + 1] - win[j];
-  const double scale = std::min(1.0, ratio);
-  const double time_increment = 1.0 / ratio;
-  // 0.2.2 advances its time register by repeated addition; 0.4.2 computes t · increment.
-  std::vector<double> tau(size_t(std::max<int64_t>(n_out, 0)));
-  double reg = 0.0;
-  for (int64_t t = 0; t < n_out; ++t) {
-    if (which == Resampler::kResampy042) {
-      tau[size_t(t)] = double(t) * time_increment;
-    } else {
-      tau[size_t(t)] = reg;
-      reg += time_increment;
-    }
-  }
-  std::vector<float> y(size_t(std::max<int64_t>(n_out, 0)), 0.0f);
-  // Output samples are independent: split them over threads.
-  const int64_t per = 8192;
-  int nthreads = int(std::min<int64_t>(std::max(1u, std::thread::hardware_concurrency()), (n_out + per - 1) / per));
-  if (nthreads <= 1) {
-    resampy_range(x, n, y.data(), tau.data(), 0, n_out, win, delta, f.precision, scale);
-  } else {
-    std::vector<std::thread> pool;
-    const int64_t chunk = (n_out + nthreads - 1) / nthreads;
-    for (int i = 0; i < nthreads; ++i) {
-      int64_t a = i * chunk, b = std::min(n_out, a + chunk);
-      if (a >= b) break;
-      pool.emplace_back([&, a, b] { resampy_range(x, n, y.data(), tau.data(), a, b, win, delta, f.precision, scale); });
-    }
-    for (auto& th : pool) th.join();
-  }
-  return y;
-}
-
-std::vector<float> soxr_hq(const float* x, int64_t n, int sr_in, int sr_out, int64_t n_target) {
-  std::vector<float> y(size_t(n_target), 0.0f);
-  size_t idone = 0, odone = 0;
-  soxr_io_spec_t io = soxr_io_spec(SOXR_FLOAT32_I, SOXR_FLOAT32_I);
-  soxr_quality_spec_t q = soxr_quality_spec(SOXR_HQ, 0);
-  soxr_error_t err = soxr_oneshot(double(sr_in), double(sr_out), 1, x, size_t(n), &idone, y.data(), y.size(), &odone,
-                                  &io, &q, nullptr);
-  if (err) fail("soxr", std::string("resampling failed: ") + soxr_strerror(err));
-  return y;
+// librosa's output length: ceil(n · sr_out / sr_in) in double.
+int64_t librosa_length(int64_t n, int sr_in, int sr_out) {
+  return int64_t(std::ceil(double(n) * (double(sr_out) / double(sr_in))));
 }
 
 }  // namespace
+
+struct StreamResampler::Impl {
+  int sr_in = 0, sr_out = 0;
+  Resampler which = Resampler::kResampy022;
+  double ratio = 1;
+  int64_t n_in = 0, n_out = 0;
+  bool finished = false;
+
+  // resampy: the filter (scaled for downsampling), the input from absolute index buf0 on, and the
+  // time register of the next output sample (0.2.2 advances it by repeated addition, as resampy does).
+  std::vector<double> win, delta;
+  int precision = 0;
+  double scale = 1, time_increment = 1;
+  int64_t reach = 0;  // the most input samples one wing of the filter touches
+  std::vector<float> buf;
+  int64_t buf0 = 0, t_next = 0;
+  double reg = 0;
+  std::vector<double> tau;
+
+  // soxr: its output past librosa's length for the input so far is held back (it may be cut at the end).
+  soxr_t soxr = nullptr;
+  std::vector<float> held, scratch;
+
+  ~Impl() {
+    if (soxr) soxr_delete(soxr);
+  }
+
+  double register_of(int64_t t) const { return which == Resampler::kResampy042 ? double(t) * time_increment : reg; }
+
+  // Computes resampy outputs from t_next on: those whose right wing lies inside the input so far, or with
+  // `final`, all up to resampy's own length.
+  void resampy_emit(bool final, std::vector<float>& out) {
+    int64_t stop = INT64_MAX;
+    if (final) {
+      stop = which == Resampler::kResampy042 ? int64_t(double(n_in * int64_t(sr_out)) / double(sr_in))  // resampy #111
+                                             : int64_t(double(n_in) * ratio);
+      require(t_next <= stop, "resample", "internal error: streamed past the end of the output");
+    }
+    tau.clear();
+    for (int64_t t = t_next; t < stop; ++t) {
+      const double r = register_of(t);
+      if (!final && int64_t(r) + 1 + reach > n_in) break;
+      tau.push_back(r);
+      if (which != Resampler::kResampy042) reg += time_increment;
+    }
+    const int64_t count = int64_t(tau.size());
+    if (count > 0) {
+      const size_t base = out.size();
+      out.resize(base + size_t(count));
+      float* y = out.data() + base;
+      // Output samples are independent: split them over threads.
+      const int64_t per = 8192;
+      const int nthreads =
+          int(std::min<int64_t>(std::max(1u, std::thread::hardware_concurrency()), (count + per - 1) / per));
+      if (nthreads <= 1) {
+        resampy_range(buf.data(), buf0, n_in, y, tau.data(), count, win, delta, precision, scale);
+      } else {
+        std::vector<std::thread> pool;
+        const int64_t chunk = (count + nthreads - 1) / nthreads;
+        for (int i = 0; i < nthreads; ++i) {
+          const int64_t a = i * chunk, b = std::min(count, a + chunk);
+          if (a >= b) break;
+          pool.emplace_back([&, a, b] {
+            resampy_range(buf.data(), buf0, n_in, y + a, tau.data() + a, b - a, win, delta, precision, scale);
+          });
+        }
+        for (auto& th : pool) th.join();
+      }
+      t_next += count;
+      n_out += count;
+    }
+    // Drop the input no later output can reach (amortised: only when a large part is dead).
+    const int64_t keep_from = std::max<int64_t>(buf0, int64_t(register_of(t_next)) - reach - 2);
+    if (keep_from - buf0 > int64_t(1) << 16 && keep_from - buf0 > int64_t(buf.size()) / 2) {
+      buf.erase(buf.begin(), buf.begin() + (keep_from - buf0));
+      buf0 = keep_from;
+    }
+  }
+
+  // Moves held soxr output to `out` up to librosa's length for the input so far.
+  void soxr_release(std::vector<float>& out) {
+    const int64_t limit = librosa_length(n_in, sr_in, sr_out);
+    const int64_t k = std::min<int64_t>(int64_t(held.size()), limit - n_out);
+    if (k <= 0) return;
+    out.insert(out.end(), held.begin(), held.begin() + k);
+    held.erase(held.begin(), held.begin() + k);
+    n_out += k;
+  }
+
+  void soxr_run(const float* x, int64_t n) {
+    const bool flush = x == nullptr;
+    int64_t done = 0;
+    for (;;) {
+      const size_t cap = size_t(double(std::max<int64_t>(n - done, 0)) * ratio) + 4096;
+      scratch.resize(cap);
+      size_t idone = 0, odone = 0;
+      soxr_error_t err = flush ? soxr_process(soxr, nullptr, 0, nullptr, scratch.data(), cap, &odone)
+                               : soxr_process(soxr, x + done, size_t(n - done), &idone, scratch.data(), cap, &odone);
+      if (err) fail("soxr", std::string("resampling failed: ") + soxr_strerror(err));
+      held.insert(held.end(), scratch.begin(), scratch.begin() + long(odone));
+      done += int64_t(idone);
+      if (flush ? odone == 0 : (done >= n && odone < cap)) break;
+    }
+  }
+};
+
+StreamResampler::StreamResampler(int sr_in, int sr_out, Resampler r) : impl_(std::make_unique<Impl>()) {
+  require(sr_in > 0 && sr_out > 0, "resample",
+          "invalid sample rates " + std::to_string(sr_in) + " -> " + std::to_string(sr_out));
+  Impl& m = *impl_;
+  m.sr_in = sr_in;
+  m.sr_out = sr_out;
+  m.which = r;
+  m.ratio = double(sr_out) / double(sr_in);
+  if (sr_in == sr_out) return;
+  if (r == Resampler::kSoxrHQ) {
+    soxr_io_spec_t io = soxr_io_spec(SOXR_FLOAT32_I, SOXR_FLOAT32_I);
+    soxr_quality_spec_t q = soxr_quality_spec(SOXR_HQ, 0);
+    soxr_error_t err = nullptr;
+    m.soxr = soxr_create(double(sr_in), double(sr_out), 1, &err, &io, &q, nullptr);
+    if (err || !m.soxr) fail("soxr", std::string("cannot create the resampler: ") + (err ? soxr_strerror(err) : "?"));
+    return;
+  }
+  const SincFilter& f = resampy_filter(r);
+  m.win = f.half_window;
+  if (m.ratio < 1.0)
+    for (double& w : m.win) w *= m.ratio;
+  m.delta.assign(m.win.size(), 0.0);
+  for (size_t j = 0; j + 1 < m.win.size(); ++j) m.delta[j] = m.win[j + 1] - m.win[j];
+  m.precision = f.precision;
+  m.scale = std::min(1.0, m.ratio);
+  m.time_increment = 1.0 / m.ratio;
+  m.reach = int64_t(m.win.size()) / int64_t(m.scale * m.precision) + 1;
+}
+
+StreamResampler::~StreamResampler() = default;
+
+int64_t StreamResampler::samples_in() const { return impl_->n_in; }
+int64_t StreamResampler::samples_out() const { return impl_->n_out; }
+
+void StreamResampler::push(const float* x, int64_t n, std::vector<float>& out) {
+  Impl& m = *impl_;
+  require(!m.finished, "resample", "push after finish");
+  if (n <= 0) return;
+  m.n_in += n;
+  if (m.sr_in == m.sr_out) {
+    out.insert(out.end(), x, x + n);
+    m.n_out += n;
+  } else if (m.soxr) {
+    m.soxr_run(x, n);
+    m.soxr_release(out);
+  } else {
+    m.buf.insert(m.buf.end(), x, x + n);
+    m.resampy_emit(false, out);
+  }
+}
+
+void StreamResampler::finish(std::vector<float>& out) {
+  Impl& m = *impl_;
+  require(!m.finished, "resample", "finish called twice");
+  m.finished = true;
+  require(m.n_in > 0, "resample", "no samples to resample");
+  if (m.sr_in == m.sr_out) return;
+  if (m.soxr) {
+    m.soxr_run(nullptr, 0);
+    m.soxr_release(out);
+  } else {
+    m.resampy_emit(true, out);
+  }
+  // librosa's fix_length: resampy's own length is never above ceil(n · ratio); pad with zeros.
+  const int64_t target = librosa_length(m.n_in, m.sr_in, m.sr_out);
+  if (m.n_out < target) {
+    out.resize(out.size() + size_t(target - m.n_out), 0.0f);
+    m.n_out = target;
+  }
+}
 
 Resampler parse_resampler(const std::string& name, const std::string& where) {
   if (name == "resampy" || name == "resampy-0.2.2" || name == "kaiser_best") return Resampler::kResampy022;
@@ -180,32 +308,13 @@ std::vector<float> resample(const float* x, int64_t n, int sr_in, int sr_out, Re
   for (int64_t i = 0; i < n; ++i)
     if (!std::isfinite(x[i])) fail("resample", "input contains NaN or infinite samples");
   if (sr_in == sr_out) return std::vector<float>(x, x + n);
-  // librosa: n_samples = ceil(n · ratio) in double, then fix_length (pad with zeros / truncate).
-  const double ratio = double(sr_out) / double(sr_in);
-  const int64_t n_target = int64_t(std::ceil(double(n) * ratio));
   std::vector<float> y;
-  if (r == Resampler::kSoxrHQ) {
-    y = soxr_hq(x, n, sr_in, sr_out, n_target);
-  } else {
-    y = resampy(x, n, sr_in, sr_out, r);
-  }
-  y.resize(size_t(n_target), 0.0f);
+  y.reserve(size_t(librosa_length(n, sr_in, sr_out)));
+  StreamResampler s(sr_in, sr_out, r);
+  s.push(x, n, y);
+  s.finish(y);
   return y;
 }
 
 }  // namespace ha2g
 
-#include "audio/wav.h"
-
-namespace ha2g {
-std::vector<float> load_audio_16k(const std::string& path, Resampler r, int target_rate, int64_t max_frames) {
-  Audio a = load_audio(path, max_frames);
-  std::vector<float> mono = downmix_mean(a);
-  if (a.sample_rate == target_rate) return mono;
-  try {
-    return resample(mono, a.sample_rate, target_rate, r);
-  } catch (const Error& e) {
-    fail(path, e.detail());
-  }
-}
-}  // namespace ha2g

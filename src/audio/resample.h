@@ -1,7 +1,8 @@
 // Sample-rate conversion: exact ports of resampy's kaiser_best (0.2.2 as librosa 0.8.1 used it, 0.4.2 as
-// librosa 0.9.2 on Debian uses it) and libsoxr's high-quality mode.
+// librosa 0.9.2 on Debian uses it) and libsoxr's high-quality mode, one-shot or streamed in blocks.
 #pragma once
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,30 @@ struct SincFilter {
 // Bessel I0 series in extended precision); cached after the first call. Thread-safe.
 const SincFilter& resampy_filter(Resampler r);
 
+// Streaming resampling of mono float32: push() blocks of any size, get the output samples that no later
+// input can change; finish() emits the rest and pads to librosa's length ceil(n · sr_out / sr_in)
+// (fix_length). The concatenated output is bit-identical to resample() of the whole input, for every way
+// of splitting it into blocks. Memory: the filter's reach of input (a few hundred samples), not the
+// signal. Error on bad rates or (in finish) when no sample was pushed. Input must be finite (the callers
+// check; see audio/stream.h).
+class StreamResampler {
+ public:
+  StreamResampler(int sr_in, int sr_out, Resampler r = Resampler::kResampy022);
+  ~StreamResampler();
+  StreamResampler(const StreamResampler&) = delete;
+  StreamResampler& operator=(const StreamResampler&) = delete;
+
+  void push(const float* x, int64_t n, std::vector<float>& out);  // appends to `out`
+  void finish(std::vector<float>& out);                           // appends to `out`; once
+  int64_t samples_in() const;
+  int64_t samples_out() const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
 // Resamples mono float32 `x` from `sr_in` to `sr_out` Hz. Length: ceil(n · sr_out / sr_in) as librosa's
 // fix_length (zero padded or truncated). sr_in == sr_out returns x unchanged. Error on bad rates, empty
 // input, or non-finite samples.
@@ -36,11 +61,4 @@ inline std::vector<float> resample(const std::vector<float>& x, int sr_in, int s
   return resample(x.data(), int64_t(x.size()), sr_in, sr_out, r);
 }
 
-}  // namespace ha2g
-
-namespace ha2g {
-// librosa.load(path, sr=target, mono=True): decode, downmix by the mean, resample. Error naming the file
-// (also when it has more than `max_frames` frames at its own rate: checked while decoding).
-std::vector<float> load_audio_16k(const std::string& path, Resampler r = Resampler::kResampy022,
-                                  int target_rate = 16000, int64_t max_frames = int64_t(1) << 32);
 }  // namespace ha2g

@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+#include "audio/stream.h"
+
 namespace ha2g {
 
 // Audio at its native rate, interleaved float32 in [-1, 1] (PCM is scaled as libsndfile/soundfile do:
@@ -16,25 +18,21 @@ struct Audio {
   double duration_s() const { return sample_rate > 0 ? double(frames()) / sample_rate : 0.0; }
 };
 
-// What a file's header says, without decoding it: rate, channels and frames (libsndfile's count; a
-// truncated file has fewer). Error naming the file when libsndfile cannot open it as audio.
-struct AudioInfo {
-  int sample_rate = 0, channels = 0;
-  int64_t frames = 0;
-  double duration_s() const { return sample_rate > 0 ? double(frames) / sample_rate : 0.0; }
-};
-AudioInfo probe_audio(const std::string& path);
-
-// Decodes `path` with libsndfile. Error naming the file when it is missing, not audio, truncated,
-// has 0 samples, an absurd rate/channel count, or is larger than `max_frames` frames.
-Audio load_audio(const std::string& path, int64_t max_frames = int64_t(1) << 32);
+// Decodes all of `path` with libsndfile, at its native rate and channels, into memory (for 16 kHz mono
+// use the streaming AudioReader of audio/stream.h, which keeps only blocks). Error naming the file when
+// it is missing, not audio, truncated, has 0 samples, breaks `limits`, or holds more than
+// `max_samples` samples (frames × channels) in all.
+Audio load_audio(const std::string& path, const AudioLimits& limits = {}, int64_t max_samples = int64_t(1) << 30);
 
 // Same for an in-memory file image (used by tests and the fuzz target); `source` names it in errors.
-Audio decode_audio(const std::string& bytes, const std::string& source, int64_t max_frames = int64_t(1) << 28);
+Audio decode_audio(const std::string& bytes, const std::string& source, const AudioLimits& limits = {},
+                   int64_t max_samples = int64_t(1) << 28);
 
 // Mono by the mean over channels, in float32 as librosa.to_mono does (channel 0 + channel 1 + ...
 // accumulated in float32, then divided by the channel count in float32).
 std::vector<float> downmix_mean(const Audio& a);
+// The same on `frames` interleaved frames of `channels` samples, into `out` (frames floats).
+void downmix_mean(const float* interleaved, int64_t frames, int channels, float* out);
 
 enum class WavEncoding { kPcm16, kFloat32 };
 

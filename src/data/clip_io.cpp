@@ -9,9 +9,7 @@
 namespace ha2g::data {
 
 std::vector<float> load_clip_audio(const std::string& path, int sample_rate, Resampler r, bool float16) {
-  Audio a = load_audio(path);
-  std::vector<float> mono = downmix_mean(a);
-  if (a.sample_rate != sample_rate) mono = resample(mono, a.sample_rate, sample_rate, r);
+  std::vector<float> mono = load_audio_16k(path, r, sample_rate);  // streamed: never the native samples in memory
   require(!mono.empty(), path, "no audio samples");
   if (float16)
     for (float& v : mono) v = round_to_half(v);
