@@ -14,6 +14,7 @@
 #include "app/words.h"
 #include "audio/features.h"
 #include "common/runtime.h"
+#include "media/video_input.h"
 #include "motion/convert.h"
 #include "render/bvh.h"
 #include "render/video.h"
@@ -100,13 +101,27 @@ PipelineModel load_pipeline_model(const std::string& path, const std::string& de
   return pm;
 }
 
+namespace {
+// Fails on no samples, an unwritable output folder, a bad format or a side-by-side source without a
+// picture before any work.
+void check_pipeline_inputs(const std::vector<float>& samples_16k, const PipelineOptions& opt) {
+  require(!samples_16k.empty(), "audio", "no samples");
+  ensure_dir(opt.out_dir);
+  for (const auto& f : opt.formats) parse_formats(f);
+  if (!opt.side_by_side.video.empty()) media::VideoReader(opt.side_by_side.video, opt.height);
+  // The character of --bvh-skeleton and its joint map, too (the BVH writer reads them again: a small file).
+  if (!opt.bvh_skeleton.empty()) {
+    require(has_format(opt.formats, "bvh"), "--bvh-skeleton", "needs bvh among --formats");
+    const motion::BvhRetargeter check(opt.bvh_skeleton, opt.bvh_map);
+    (void)check;
+  }
+}
+}  // namespace
+
 PipelineReport run_pipeline(const std::vector<float>& samples_16k, const std::vector<Word>& words,
                             const nlohmann::json& audio_info, const PipelineOptions& opt) {
   const auto t0 = std::chrono::steady_clock::now();
-  require(!samples_16k.empty(), "audio", "no samples");
-  // Fail on an unwritable output folder or a bad format before loading the model.
-  ensure_dir(opt.out_dir);
-  for (const auto& f : opt.formats) parse_formats(f);
+  check_pipeline_inputs(samples_16k, opt);  // before loading the model
   PipelineReport rep =
       run_pipeline(load_pipeline_model(opt.model_path, opt.device), samples_16k, words, audio_info, opt);
   summarize(rep, t0);  // the total includes loading the model
@@ -118,16 +133,7 @@ PipelineReport run_pipeline(const PipelineModel& pm, const std::vector<float>& s
                             const PipelineOptions& opt, const FrameCallback& on_frames) {
   const auto t0 = std::chrono::steady_clock::now();
   PipelineReport rep;
-  require(!samples_16k.empty(), "audio", "no samples");
-  ensure_dir(opt.out_dir);
-  // The character of --bvh-skeleton and its joint map are checked before any work, too (the BVH writer
-  // reads them again: a small file).
-  if (!opt.bvh_skeleton.empty()) {
-    require(has_format(opt.formats, "bvh"), "--bvh-skeleton", "needs bvh among --formats");
-    const motion::BvhRetargeter check(opt.bvh_skeleton, opt.bvh_map);
-    (void)check;
-  }
-  for (const auto& f : opt.formats) parse_formats(f);
+  check_pipeline_inputs(samples_16k, opt);
 
   const std::string& model_path = pm.path;
   const LoadedModel& lm = pm.loaded;
@@ -214,8 +220,18 @@ std::string write_pipeline_output(const std::string& format, const std::string& 
     VideoOptions v;
     v.codec = opt.codec;
     // samples_16k is at the models' front-end rate (MelOptions' default, 16 kHz).
-    render_video(path, {&m}, {"HA2G"}, MelOptions{}.sample_rate,
-                 audio_from_buffer(samples_16k.data(), int64_t(samples_16k.size())), d, v, opt.progress);
+    if (opt.side_by_side.video.empty()) {
+      render_video(path, {&m}, {"HA2G"}, MelOptions{}.sample_rate,
+                   audio_from_buffer(samples_16k.data(), int64_t(samples_16k.size())), d, v, opt.progress);
+    } else {
+      SideBySideOptions so;
+      so.height = opt.height;
+      so.skeleton_width = opt.width;
+      so.video = v;
+      so.limits = opt.audio_limits;
+      so.progress = opt.progress;
+      render_side_by_side(path, m, opt.side_by_side, so);
+    }
   } else {
     fail("--formats", "unknown format '" + format + "' (expected json, npy, bvh, mp4)");
   }

@@ -8,6 +8,7 @@
 #include "infer/generate.h"
 #include "modelfile/model_file.h"
 #include "render/motion.h"
+#include "render/side_by_side.h"
 #include "text/tts.h"
 
 namespace ha2g {
@@ -25,6 +26,8 @@ struct PipelineOptions {
   BoneLengths bone_lengths = BoneLengths::published;
   int width = 640, height = 480;
   std::string codec = "auto";
+  SideBySideSource side_by_side;   // video set: gestures.mp4 shows it on the left (--render side-by-side)
+  AudioLimits audio_limits;        // for re-reading the source's audio into that MP4
   bool progress = true;
   nlohmann::json words_info;       // where the words came from (app/words.h ResolvedWords::info()): settings.words
   std::string bvh_skeleton;        // gestures.bvh retargeted onto this character's BVH hierarchy ("" = ha2g's skeleton)
