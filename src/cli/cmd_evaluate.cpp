@@ -12,6 +12,7 @@
 #include "common/runtime.h"
 #include "data/store.h"
 #include "eval/evaluator.h"
+#include "media/audio_input.h"
 #include "modelfile/model_file.h"
 #include "render/motion.h"
 #include "render/plot.h"
@@ -93,6 +94,9 @@ int run_evaluate(const EvalArgs& a) {
 
 Command evaluate_cmd(
     "evaluate",
+    {"--model M --data DIR --ae AE [--split val|test] [--bc-sweep] [--out DIR]",
+     "FGD, BC (both angle variants), Diversity and L1 of a model on a dataset split, with the published protocol",
+     "ha2g evaluate --model run1/best.safetensors --data synth --ae fgd_net.safetensors --split val"},
     "Evaluate a model on a dataset split with the published protocol (DESIGN §14): every window is generated\n"
     "from its ground-truth seed poses, a random speaker (1..n_spk-1) and eps ~ N(0, I); reports FGD (motion-\n"
     "autoencoder latents), Beat Consistency (both angle variants), Diversity (500 random pairs x 10 seeds and\n"
@@ -101,7 +105,7 @@ Command evaluate_cmd(
     [](CLI::App& app) {
       auto a = std::make_shared<EvalArgs>();
       app.add_option("--model", a->model, "model file (.safetensors) to evaluate")->required();
-      app.add_option("--data", a->data, "built dataset folder (ha2g build-dataset)")->required();
+      app.add_option("--data", a->data, "built dataset folder (ha2g dataset build)")->required();
       app.add_option("--ae", a->ae, "FGD feature network: motion autoencoder file (ha2g train-ae)")->required();
       app.add_option("--split", a->split, "val | test | train")->default_val("val")
           ->check(CLI::IsMember({"val", "test", "train"}));
@@ -141,7 +145,10 @@ int run_evaluate_motion(const MotionArgs& a) {
   const torch::Tensor normalized = std::abs(fps - 15.0) < 1e-9 && m.normalized.defined()
                                        ? m.normalized
                                        : eval::normalized_at_bc_rate(unit_directions(m), m.keypoints, fps, sk);
-  std::vector<float> audio = load_audio_16k(a.audio, parse_resampler(a.resampler, "--resampler"));
+  media::AudioInput input;  // any audio or video file
+  input.path = a.audio;
+  input.read.resampler = parse_resampler(a.resampler, "--resampler");
+  std::vector<float> audio = media::load_audio_input(input);
   eval::MotionBCOptions o;
   o.threshold = a.threshold;
   o.sweep = a.sweep;
@@ -183,13 +190,16 @@ int run_evaluate_motion(const MotionArgs& a) {
 
 Command evaluate_motion_cmd(
     "evaluate-motion",
+    {"--motion FILE --audio FILE [--bc-sweep] [--out DIR]",
+     "Beat Consistency of any motion against its audio (any audio or video file)",
+     "ha2g evaluate-motion --motion out/gestures.json --audio talk.m4a"},
     "Beat Consistency of any motion against its audio: our gestures.json, or an .npy of keypoints (T x 43 x 3)\n"
     "or normalized vectors (T x 126). Prints BC with both angle variants and the numbers of motion and audio\n"
     "beats; the whole sequence is scored at once (onsets after the motion's end are not counted).",
     [](CLI::App& app) {
       auto a = std::make_shared<MotionArgs>();
       app.add_option("--motion", a->motion, "gestures.json or .npy")->required();
-      app.add_option("--audio", a->audio, "the speech it goes with (wav/flac/ogg, any rate)")->required();
+      app.add_option("--audio", a->audio, "the speech it goes with (any audio or video file, any rate)")->required();
       a->fps_opt = app.add_option("--fps", a->fps, "motion frame rate (default: the file's, .npy: 15)");
       app.add_flag("--bc-sweep", a->sweep, "BC at thresholds 0.01..0.30: bc_sweep.csv and bc_sweep.png in --out");
       app.add_option("--threshold", a->threshold, "motion-beat threshold")->default_val(0.03);

@@ -5,6 +5,7 @@
 #include "app/words.h"
 #include "audio/audio.h"
 #include "cli/asr_args.h"
+#include "cli/audio_args.h"
 #include "cli/command.h"
 #include "common/atomic_file.h"
 #include "common/runtime.h"
@@ -69,22 +70,29 @@ int finish(const CommonArgs& a, const std::vector<float>& samples, const Resolve
 
 Command generate_cmd(
     "generate",
+    {"--audio FILE | --video FILE [--start S] [--duration S] [--audio-stream N] [--words FILE | --transcript TEXT|FILE | --asr on|off] [--model M] [--speaker ID|NAME|random] [--seed N] [--render skeleton|side-by-side] [--out DIR] [--formats json,npy,bvh,mp4]",
+     "gestures for speech of any length from any audio or video file (wav, flac, mp3, m4a, ogg, opus, webm, mp4, mkv, mov); words given, aligned or recognized; chunks of 34 frames, stride 30, 4-frame blend",
+     "ha2g generate --video talk.mp4 --start 12.5 --duration 30 --render side-by-side --out talk\n"
+     "ha2g generate --audio talk.m4a --transcript talk.txt --out out"},
     "Generate gestures for speech of any length: gestures.json/.npy/.bvh/.mp4 (and words.json, the words\n"
     "used) in --out. Words: --words as given, --transcript aligned to the speech, else recognized (--asr off:\n"
     "none).\n"
     "The log-mel of the whole input is computed once; 34-frame windows at a 2 s stride are generated in turn,\n"
-    "each seeded by the previous one and cross-faded over 4 frames (DESIGN §8).\n"
-    "Example: ha2g generate --audio talk.wav --transcript talk.txt --out out",
+    "each seeded by the previous one and cross-faded over 4 frames (DESIGN §8).",
     [](CLI::App& app) {
       auto a = std::make_shared<CommonArgs>();
-      auto audio = std::make_shared<std::string>();
+      auto in = std::make_shared<AudioArgs>();
       auto words = std::make_shared<std::string>();
-      auto resampler = std::make_shared<std::string>("resampy");
-      app.add_option("--audio", *audio, "speech file (wav/flac/ogg, any rate, mono or stereo)")->required();
+      auto render = std::make_shared<std::string>("skeleton");
+      add_audio_args(app, *in,
+                     "speech: any audio or video file FFmpeg reads (wav, flac, mp3, m4a/aac, ogg, opus, webm, mp4, mkv, "
+                     "mov), any rate and channels",
+                     true, true);
       auto transcript = std::make_shared<std::string>();
       auto asr_mode = std::make_shared<std::string>("on");
       auto asr_args = std::make_shared<AsrArgs>();
-      app.add_option("--words", *words, "word timings: Praat TextGrid, JSON or TSV (used as given)");
+      app.add_option("--words", *words,
+                     "word timings: Praat TextGrid, JSON or TSV (used as given; times in the file's clock)");
       app.add_option("--transcript", *transcript,
                      "what is said (text, or a text file) without times: aligned to the speech");
       app.add_option("--asr", *asr_mode,
@@ -93,25 +101,44 @@ Command generate_cmd(
           ->check(CLI::IsMember({"on", "off"}))
           ->default_val("on");
       add_asr_options(app, *asr_args);
-      app.add_option("--resampler", *resampler, "resampy (librosa 0.8.1, default) | resampy-0.4.2 | soxr_hq (fast)")
-          ->default_val("resampy");
+      app.add_option("--render", *render,
+                     "what gestures.mp4 shows: skeleton | side-by-side (the source video on the left, the skeleton on "
+                     "the right, the source's audio; needs a file with a video stream)")
+          ->default_val("skeleton")
+          ->check(CLI::IsMember({"skeleton", "side-by-side"}));
       add_common(app, *a);
       return [=]() {
-        std::vector<float> samples = load_audio_16k(*audio, parse_resampler(*resampler, "--resampler"));
-        ensure_dir(a->p.out_dir);  // before recognition: fail early on an unwritable folder
+        const media::AudioInput input = audio_input(*in);
+        CommonArgs args = *a;
+        if (*render == "side-by-side") {
+          args.p.side_by_side = {input.path, input.media.stream, input.read.window.start_s};
+          args.p.audio_limits = input.read.limits;
+          if (args.formats.find("mp4") == std::string::npos) args.formats += ",mp4";
+        }
+        AudioStreamInfo info;
+        std::vector<float> samples = media::load_audio_input(input, &info);
+        ensure_dir(args.p.out_dir);  // before recognition: fail early on an unwritable folder
         WordsRequest wr;
         wr.words_file = *words;
         wr.transcript = *transcript;
         wr.asr = *asr_mode == "on";
         wr.asr_options = asr_options_from(*asr_args, a->threads);
         wr.progress = !a->quiet;
-        const ResolvedWords w = resolve_words(samples, wr);
-        return finish(*a, samples, w, {{"file", *audio}, {"words_file", *words}, {"resampler", *resampler}});
+        ResolvedWords w = resolve_words(samples, wr);
+        // Given word times are the file's; the speech used starts at --start (aligned and recognized
+        // words are timed on the speech used already).
+        if (w.source == "given") w.words = shift_words(w.words, input.read.window.start_s);
+        nlohmann::json ai = media::audio_input_json(input, info);
+        ai["words_file"] = *words;
+        return finish(args, samples, w, ai);
       };
     });
 
 Command say_cmd(
     "say",
+    {"\"TEXT\" [--voice en-us] [--rate 160] [--out DIR]",
+     "text → espeak-ng speech (with word timings) → gestures",
+     "ha2g say \"Hello there. I am talking with my hands.\" --out demo"},
     "Speak TEXT with espeak-ng (its word events give the word timings) and generate gestures for it;\n"
     "writes speech.wav besides the outputs of `generate`.",
     [](CLI::App& app) {

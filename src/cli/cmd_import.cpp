@@ -10,6 +10,9 @@ namespace {
 
 Command cmd(
     "import",
+    {"FILE.bin --out MODEL.safetensors [--kind auto|ha2g|ae] [--info]",
+     "published PyTorch checkpoint → our model file (restricted unpickler, nothing executed)",
+     "ha2g import ted_expressive_hierarchy_checkpoint_best.bin --out ted_expressive.safetensors"},
     "Import a published checkpoint (ted_expressive_hierarchy_checkpoint_best.bin, ted_gesture_hierarchy_checkpoint_best.bin,\n"
     "or the FGD autoencoder checkpoint_best.bin) into our model file, without Python. The pickle inside is read by a\n"
     "restricted interpreter that never executes code. Defaults reproduce the published loader, including every level\n"

@@ -11,6 +11,9 @@ namespace ha2g::cli {
 namespace {
 
 Command cmd("model",
+    {"info FILE | convert IN --out OUT [--float16] [--no-discriminator]",
+     "inspect a model file, or convert it (float16 storage, without the discriminator)",
+     "ha2g model info models/ha2g_default.safetensors"},
             "Inspect or convert a model file.\n"
             "  ha2g model info FILE                      config, vocabulary sizes, quirks, training info\n"
             "  ha2g model convert IN --out OUT [--float16] [--no-discriminator]\n"

@@ -10,6 +10,9 @@ namespace ha2g::cli {
 namespace {
 
 Command cmd("parity",
+    {"PATH... [--strict]",
+     "checks this build against the fixtures of the published code",
+     "ha2g parity ../shared/parity --strict"},
             "Check this build against parity fixtures (safetensors files or folders, searched recursively).\n"
             "Prints one line per output: fixture, output, max |difference|, tolerance, PASS/FAIL.\n"
             "Fixture kinds not supported print SKIP; with --strict a SKIP is a failure. Exit status 1 on any FAIL.",

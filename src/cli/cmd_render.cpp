@@ -1,14 +1,17 @@
-// `ha2g render`: any motion file (gestures.json / .npy) → MP4 with the speech, optionally side by side.
+// `ha2g render`: any motion file (gestures.json / .npy) → MP4 with the speech, beside a second motion, or
+// beside the source video with its audio (--video).
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 
 #include "audio/audio.h"
+#include "cli/audio_args.h"
 #include "cli/command.h"
 #include "common/error.h"
 #include "motion/convert.h"
 #include "render/draw.h"
 #include "render/motion.h"
+#include "render/side_by_side.h"
 #include "render/video.h"
 
 namespace ha2g::cli {
@@ -16,12 +19,16 @@ namespace {
 
 Command render_cmd(
     "render",
+    {"--motion FILE [--audio FILE | --video FILE [--start S] [--audio-stream N]] --out x.mp4 [--side-by-side other.json] [--png-frame N]",
+     "renders any motion file: the skeleton with the speech, beside a second motion, or beside the source video with its audio",
+     "ha2g render --video talk.mp4 --motion talk/gestures.json --out talk_side_by_side.mp4"},
     "Render a motion (gestures.json, or .npy of keypoints T×J×3 / normalized vectors T×126) to an MP4\n"
-    "with the speech muxed in; --side-by-side adds a second motion in a panel to the right;\n"
-    "--png-frame N writes one frame as PNG instead.",
+    "with the speech muxed in; --side-by-side adds a second motion in a panel to the right; --video shows the\n"
+    "source video on the left with its own audio (the published demo's layout; --start and --audio-stream\n"
+    "default to what gestures.json recorded); --png-frame N writes one frame as PNG instead.",
     [](CLI::App& app) {
       auto motion = std::make_shared<std::string>();
-      auto audio = std::make_shared<std::string>();
+      auto in = std::make_shared<AudioArgs>();
       auto out = std::make_shared<std::string>();
       auto other = std::make_shared<std::string>();
       auto codec = std::make_shared<std::string>("auto");
@@ -30,7 +37,7 @@ Command render_cmd(
       auto quiet = std::make_shared<bool>(false);
       auto bvh_skeleton = std::make_shared<std::string>(), bvh_map = std::make_shared<std::string>();
       app.add_option("--motion", *motion, "gestures.json or .npy")->required();
-      app.add_option("--audio", *audio, "speech to mux in (optional)");
+      add_audio_args(app, *in, "speech to mux in (optional; any audio or video file)", true, false);
       app.add_option("--out", *out, "output .mp4 (or .png with --png-frame)")->required();
       app.add_option("--side-by-side", *other, "a second motion shown to the right");
       app.add_option("--codec", *codec, "auto | h264 | mpeg4")->default_val("auto");
@@ -55,12 +62,32 @@ Command render_cmd(
           std::printf("wrote %s\n", out->c_str());
           return 0;
         }
+        if (!in->video.empty()) {
+          require(other->empty(), "--side-by-side", "give either a second motion or --video, not both");
+          // The speech of a generated motion began at its recorded start, in its recorded stream.
+          SideBySideSource src{in->video, in->stream, in->start};
+          const nlohmann::json au =
+              a.info.is_object() && a.info.contains("audio") ? a.info["audio"] : nlohmann::json::object();
+          if (in->start_opt->count() == 0 && au.is_object() && au.value("start", 0.0) > 0) src.start_s = au.value("start", 0.0);
+          if (in->stream_opt->count() == 0 && au.is_object() && au.contains("stream") && au.value("n_audio_streams", 1) > 1)
+            src.audio_stream = au.value("stream", -1);
+          SideBySideOptions so;
+          so.height = *height;
+          so.skeleton_width = *width;
+          so.video.codec = *codec;
+          so.limits = audio_input(*in, "soxr_hq").read.limits;
+          so.progress = !*quiet;
+          SideBySideReport r = render_side_by_side(*out, a, src, so);
+          std::printf("wrote %s (%lld frames at %.2f fps, %dx%d, %s)\n", out->c_str(), (long long)r.frames, r.fps, r.width,
+                      r.height, r.audio ? "with the source's audio" : "no audio");
+          return 0;
+        }
         std::vector<Motion> ms{a};
         if (!other->empty()) ms.push_back(load_motion(*other));
         std::vector<const Motion*> ptrs;
         for (auto& m : ms) ptrs.push_back(&m);
         std::vector<float> samples;
-        if (!audio->empty()) samples = load_audio_16k(*audio, Resampler::kSoxrHQ);  // playback only: fast path
+        if (!in->audio.empty()) samples = media::load_audio_input(audio_input(*in, "soxr_hq"));  // playback: fast path
         VideoOptions v;
         v.codec = *codec;
         render_video(*out, ptrs, other->empty() ? std::vector<std::string>{} : std::vector<std::string>{"A", "B"},

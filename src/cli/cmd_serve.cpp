@@ -38,10 +38,12 @@ bool is_loopback(const std::string& host) {
 
 Command serve_cmd(
     "serve",
+    {"[--host H] [--port N] [--model M] [--token T] [--max-seconds S] [--workers N] [--queue N]",
+     "HTTP API and browser page: gestures for uploaded speech (any audio or video file) or text, streamed per 2-s chunk",
+     "ha2g serve --port 8080   then open http://127.0.0.1:8080/ (API: docs/api.md)"},
     "Serve the gesture API and the browser page over HTTP, with one model loaded once.\n"
     "  POST /v1/gestures (audio upload), POST /v1/say (text), ?stream=1 for frames as each 2-s chunk is done,\n"
-    "  GET /v1/model, /v1/health, /metrics, and the page at / (3D view, speech playback, upload/say/record).\n"
-    "Example: ha2g serve --port 8080   then open http://127.0.0.1:8080/ (API: docs/api.md)",
+    "  GET /v1/model, /v1/health, /metrics, and the page at / (3D view, speech playback, upload/say/record).",
     [](CLI::App& app) {
       auto o = std::make_shared<serve::ServeOptions>();
       auto quiet = std::make_shared<bool>(false);

@@ -12,6 +12,9 @@ namespace {
 
 Command train_cmd(
     "train",
+    {"--config FILE --data DIR --out DIR [--ae AE] [--resume] [--device cpu|cuda]",
+     "the published training schedule, HA2G or a baseline (resumable; FGD validation with --ae)",
+     "ha2g train --config configs/tiny.yml --data synth --out run1"},
     "Train HA2G, or one of the paper's baselines (configs/baselines/*.yml: model seq2seq | speech2gesture |\n"
     "joint_embedding | multimodal_context, docs/baselines.md), on a dataset built with `ha2g dataset build`.\n"
     "Writes <out>/best.safetensors (best validation metric: FGD with --ae, else the validation L1),\n"
@@ -67,6 +70,9 @@ Command train_cmd(
 
 Command train_ae_cmd(
     "train-ae",
+    {"--data DIR --out DIR [--epochs N] [--device cpu|cuda]",
+     "trains the FGD feature network (motion autoencoder)",
+     "ha2g train-ae --data synth --out fgd --epochs 20"},
     "Train the motion autoencoder used as the FGD feature network (DESIGN §6.6): L1 + frame-difference L1 +\n"
     "cos_weight·Σ(1−cos), Adam, step LR. Settings: --config (configs/fgd_ae_ted_expressive.yml is the published\n"
     "one; without it the same defaults, for the dataset's skeleton) and --set KEY=VALUE; `--config-help` lists\n"

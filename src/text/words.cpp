@@ -417,6 +417,18 @@ std::vector<Word> parse_words_tsv(const std::string& text0, const std::string& s
   return out;
 }
 
+std::vector<Word> shift_words(const std::vector<Word>& words, double t0) {
+  std::vector<Word> out;
+  for (Word w : words) {
+    w.start -= t0;
+    w.end -= t0;
+    if (w.end <= 0) continue;
+    w.start = std::max(0.0, w.start);
+    out.push_back(std::move(w));
+  }
+  return out;
+}
+
 void validate_words(const std::vector<Word>& words, const std::string& source) {
   for (size_t i = 0; i < words.size(); ++i) {
     const Word& w = words[i];

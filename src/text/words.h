@@ -55,6 +55,10 @@ std::string normalize_word(const std::string& s);
 // Throws Error(source, ...) unless every time is finite, start <= end and starts are non-decreasing.
 void validate_words(const std::vector<Word>& words, const std::string& source);
 
+// The words on a clock starting `t0` seconds later (a window of the speech from t0 on): times minus t0,
+// words that end by t0 dropped, a start before t0 moved to 0.
+std::vector<Word> shift_words(const std::vector<Word>& words, double t0);
+
 // Word slots for `n_frames` frames starting at t0 (DESIGN §5): PAD (0) everywhere, then for each word
 // overlapping [t0, t_end) in order, slot max(0, floor((start − t0) / frame_duration)) gets index_of(word)
 // when it is < n_frames (later words overwrite earlier ones). All arithmetic in double.
