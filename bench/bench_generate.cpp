@@ -14,6 +14,8 @@
 #include <random>
 #include <string>
 
+#include <CLI/CLI.hpp>
+
 #include "common/runtime.h"
 #include "infer/generate.h"
 #include "model/gru_kernels.h"
@@ -34,19 +36,18 @@ int main(int argc, char** argv) {
   int64_t n_words = 1000;
   int threads = 0;
   std::string backend = "auto", device = "cpu", kern = "best";
-  for (int i = 1; i + 1 < argc; i += 2) {
-    std::string k = argv[i], v = argv[i + 1];
-    if (k == "--seconds") seconds = std::stod(v);
-    else if (k == "--words") n_words = std::stoll(v);
-    else if (k == "--threads") threads = std::stoi(v);
-    else if (k == "--backend") backend = v;
-    else if (k == "--device") device = v;
-    else if (k == "--kernels") kern = v;
-    else {
-      std::fprintf(stderr, "unknown option %s\n", k.c_str());
-      return 2;
-    }
-  }
+  CLI::App app{
+      "Real-time factor of long-audio generation with the full-size TED-Expressive HA2G (hidden 300, 4 layers,\n"
+      "random weights) at batch 1, and the peak RSS. The published Python code gets 2.34x real time."};
+  app.add_option("--seconds", seconds, "seconds of synthetic speech")->capture_default_str()->check(CLI::Range(1.0, 36000.0));
+  app.add_option("--words", n_words, "vocabulary size of the random model")->capture_default_str();
+  app.add_option("--threads", threads, "CPU threads (0 = all cores)")->capture_default_str();
+  app.add_option("--backend", backend, "GRU path: auto | stock | fast")->capture_default_str()
+      ->check(CLI::IsMember({"auto", "stock", "fast"}));
+  app.add_option("--device", device, "cpu | cuda | cuda:N")->capture_default_str();
+  app.add_option("--kernels", kern, "fast-GRU kernels: best | avx512 | avx2 | portable")->capture_default_str();
+  app.footer("\nExample:\n  build/bench/bench_generate --seconds 60 --threads 2");
+  CLI11_PARSE(app, argc, argv);
   try {
     use_all_cores(threads);
     if (kern != "best") {

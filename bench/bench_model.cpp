@@ -3,6 +3,7 @@
 // peak RSS. Usage: bench_model [--words N] [--speakers N] [--reps N] [--threads N] [--device cpu|cuda]
 //                    [--batches 1,96] [--gru stock,fast] [--warmup 0|1]
 #include <sys/resource.h>
+#include <CLI/CLI.hpp>
 #include <torch/torch.h>
 
 #include <chrono>
@@ -66,18 +67,19 @@ int main(int argc, char** argv) {
     int reps = 5, threads = 0;
     std::string device = "cpu", batches = "1,96", grus = "stock,fast";
     int warmup = 1;
-    for (int i = 1; i + 1 < argc; i += 2) {
-      std::string a = argv[i];
-      if (a == "--words") words = std::stoll(argv[i + 1]);
-      else if (a == "--speakers") speakers = std::stoll(argv[i + 1]);
-      else if (a == "--reps") reps = std::stoi(argv[i + 1]);
-      else if (a == "--threads") threads = std::stoi(argv[i + 1]);
-      else if (a == "--device") device = argv[i + 1];
-      else if (a == "--batches") batches = argv[i + 1];
-      else if (a == "--gru") grus = argv[i + 1];
-      else if (a == "--warmup") warmup = std::stoi(argv[i + 1]);
-      else fail("bench_model", "unknown option " + a);
-    }
+    CLI::App app{
+        "One 34-frame window through the full-size TED-Expressive HA2G (random weights): audio encoder + 6-level\n"
+        "cascade, at each batch size and GRU path; ms per window and peak RSS."};
+    app.add_option("--words", words, "vocabulary size")->capture_default_str();
+    app.add_option("--speakers", speakers, "speaker count")->capture_default_str();
+    app.add_option("--reps", reps, "timed repetitions at batch 1 (a third of them at larger batches)")->capture_default_str();
+    app.add_option("--threads", threads, "CPU threads (0 = all cores)")->capture_default_str();
+    app.add_option("--device", device, "cpu | cuda | cuda:N")->capture_default_str();
+    app.add_option("--batches", batches, "comma-separated batch sizes")->capture_default_str();
+    app.add_option("--gru", grus, "comma-separated GRU paths: stock, fast")->capture_default_str();
+    app.add_option("--warmup", warmup, "untimed warm-up runs")->capture_default_str();
+    app.footer("\nExample:\n  build/bench/bench_model --batches 1 --gru fast --reps 3");
+    CLI11_PARSE(app, argc, argv);
     use_all_cores(threads);
     torch::Device dev = parse_device(device);
     ModelConfig cfg;  // published TED-Expressive: hidden 300, 4 layers, 6 levels

@@ -9,6 +9,8 @@
 #include <cstring>
 #include <string>
 
+#include <CLI/CLI.hpp>
+
 #include "common/error.h"
 #include "common/runtime.h"
 #include "model/config.h"
@@ -21,19 +23,17 @@ int main(int argc, char** argv) {
   int64_t batch = 96, iters = 3, hidden = 300, layers = 4;
   int threads = 0;
   std::string device = "cpu";
-  for (int i = 1; i + 1 < argc; i += 2) {
-    std::string a = argv[i];
-    if (a == "--batch") batch = std::atoll(argv[i + 1]);
-    else if (a == "--iters") iters = std::atoll(argv[i + 1]);
-    else if (a == "--threads") threads = std::atoi(argv[i + 1]);
-    else if (a == "--device") device = argv[i + 1];
-    else if (a == "--hidden") hidden = std::atoll(argv[i + 1]);
-    else if (a == "--layers") layers = std::atoll(argv[i + 1]);
-    else {
-      std::fprintf(stderr, "unknown option %s\n", a.c_str());
-      return 2;
-    }
-  }
+  CLI::App app{
+      "HA2G training iterations per second (the published TED-Expressive config, batch 96 by default, random\n"
+      "inputs), before and after the GAN warm-up. The default size needs about 10 GB of memory."};
+  app.add_option("--batch", batch, "batch size")->capture_default_str()->check(CLI::Range(1, 4096));
+  app.add_option("--iters", iters, "timed iterations per phase")->capture_default_str()->check(CLI::Range(1, 100000));
+  app.add_option("--threads", threads, "CPU threads (0 = all cores)")->capture_default_str();
+  app.add_option("--device", device, "cpu | cuda | cuda:N")->capture_default_str();
+  app.add_option("--hidden", hidden, "GRU hidden size")->capture_default_str()->check(CLI::Range(1, 4096));
+  app.add_option("--layers", layers, "GRU layers")->capture_default_str()->check(CLI::Range(1, 16));
+  app.footer("\nExample (small and quick):\n  build/bench/bench_train --batch 8 --hidden 64 --layers 2 --iters 2");
+  CLI11_PARSE(app, argc, argv);
   try {
     use_all_cores(threads);
     torch::Device dev = parse_device(device);
