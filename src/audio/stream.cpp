@@ -106,6 +106,14 @@ class SndfileSource : public AudioDecoder {
     }
     return int64_t(got);
   }
+  int64_t skip(int64_t frames) override {
+    const sf_count_t at = sf_seek(f_.get(), 0, SEEK_CUR);
+    if (at < 0 || frames <= 0) return AudioDecoder::skip(frames);
+    const int64_t avail = info_.frames >= 0 ? std::max<int64_t>(0, info_.frames - at) : frames;
+    const int64_t k = std::min(frames, avail);
+    if (sf_seek(f_.get(), sf_count_t(k), SEEK_CUR) < 0) return AudioDecoder::skip(frames);  // not seekable: decode
+    return k;
+  }
   int sf_format() const { return sf_.format; }
 
  private:
@@ -115,6 +123,23 @@ class SndfileSource : public AudioDecoder {
   SndPtr f_;
   AudioStreamInfo info_;
 };
+
+}  // namespace
+
+int64_t AudioDecoder::skip(int64_t frames) {
+  std::vector<float> scratch;
+  int64_t done = 0;
+  while (done < frames) {
+    const int64_t n = std::min(kBlockFrames, frames - done);
+    scratch.resize(size_t(n) * size_t(std::max(1, info().channels)));
+    const int64_t got = read(scratch.data(), n);
+    if (got == 0) break;
+    done += got;
+  }
+  return done;
+}
+
+namespace {
 
 int64_t frames_of(double seconds, int rate, OffsetRounding r) {
   const double x = seconds * double(rate);
@@ -218,14 +243,15 @@ int64_t NativeReader::read(float* dst, int64_t max_frames) {
     return got;
   };
   if (!skipped_) {
-    std::vector<float> scratch;
-    while (decoded_ < skip_) {
-      scratch.resize(size_t(std::min(kBlockFrames, skip_ - decoded_) * channels()));
-      if (decode(scratch.data(), std::min(kBlockFrames, skip_ - decoded_)) == 0)
-        fail(f, "the start " + hms(double(skip_) / sample_rate()) + " is past the end of the audio (" +
-                    hms(double(decoded_) / sample_rate()) + ")");
-    }
     skipped_ = true;
+    if (skip_ > 0) {
+      require(skip_ <= cap_, f, "the start is past the " + hms(limits_.max_seconds) + " limit (--max-duration)");
+      const int64_t got = src_->skip(skip_);
+      decoded_ += got;
+      if (got < skip_)
+        fail(f, "the start " + hms(double(skip_) / sample_rate()) + " is past the end of the audio (" +
+                    hms(double(got) / sample_rate()) + ")");
+    }
   }
   int64_t n = max_frames;
   if (want_ >= 0) n = std::min(n, want_ - delivered_);

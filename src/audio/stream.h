@@ -53,6 +53,9 @@ class AudioDecoder {
   // Decodes up to `max_frames` frames into `dst` (room for max_frames · channels floats); 0 at the end.
   // Error naming the file on a decode error or a file that ends before its header says.
   virtual int64_t read(float* dst, int64_t max_frames) = 0;
+  // Skips `frames` frames from the current position; returns how many there were. By default decodes
+  // and drops them; a decoder that can seek to the exact frame (libsndfile) does, as soundfile did.
+  virtual int64_t skip(int64_t frames);
 };
 
 // libsndfile (WAV/AIFF/FLAC/OGG/... and whatever else it reads). Error naming the file when it is
