@@ -298,6 +298,14 @@ TEST(MediaDecode, BadFilesAreOneLineErrors) {
     EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
     EXPECT_FALSE(fs::exists(o));
   }
+  // Side by side needs a picture: an audio-only file is refused before any work or output.
+  std::string out;
+  EXPECT_NE(test::run(exe() + " generate -q --model " + default_model() + " --audio " + dir +
+                          "/audio_only.m4a --render side-by-side --out " + dir + "/out_sbs",
+                      &out),
+            0);
+  EXPECT_EQ(out.rfind("error: " + dir + "/audio_only.m4a: no video stream", 0), 0u) << out;
+  EXPECT_FALSE(fs::exists(dir + "/out_sbs"));
 }
 
 // issue #14 item 6: a 10-hour FLAC of silence (a few hundred KB) is refused at once, from its header,

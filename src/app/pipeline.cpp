@@ -106,9 +106,9 @@ namespace {
 // picture before any work.
 void check_pipeline_inputs(const std::vector<float>& samples_16k, const PipelineOptions& opt) {
   require(!samples_16k.empty(), "audio", "no samples");
+  if (!opt.side_by_side.video.empty()) media::VideoReader(opt.side_by_side.video, opt.height);
   ensure_dir(opt.out_dir);
   for (const auto& f : opt.formats) parse_formats(f);
-  if (!opt.side_by_side.video.empty()) media::VideoReader(opt.side_by_side.video, opt.height);
   // The character of --bvh-skeleton and its joint map, too (the BVH writer reads them again: a small file).
   if (!opt.bvh_skeleton.empty()) {
     require(has_format(opt.formats, "bvh"), "--bvh-skeleton", "needs bvh among --formats");
