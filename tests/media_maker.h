@@ -50,16 +50,17 @@ inline void check(int rc, const std::string& what) {
   }
 }
 
+// One output stream: its encoder, the converter into the encoder's format, and the input position.
 struct Stream {
+  const AudioTrack* audio = nullptr;  // one of the two is set
+  const VideoTrack* video = nullptr;
   AVCodecContext* ctx = nullptr;
   AVStream* st = nullptr;
-  SwrContext* swr = nullptr;
-  SwsContext* sws = nullptr;
-  AVAudioFifo* fifo = nullptr;
   AVFrame* frame = nullptr;
   int64_t next_pts = 0, fed = 0;
-  const AudioTrack* audio = nullptr;
-  const VideoTrack* video = nullptr;
+  SwrContext* swr = nullptr;  // audio: interleaved float → the encoder's sample format and rate
+  AVAudioFifo* fifo = nullptr;
+  SwsContext* sws = nullptr;  // video: RGB32 → YUV420P
   ~Stream() {
     av_frame_free(&frame);
     if (fifo) av_audio_fifo_free(fifo);
@@ -80,12 +81,19 @@ inline void drain(AVFormatContext* fmt, Stream& s, AVPacket* pkt) {
   }
 }
 
-inline void open_audio(AVFormatContext* fmt, Stream& s, const AudioTrack& t) {
-  const AVCodec* c = avcodec_find_encoder_by_name(t.encoder.c_str());
-  if (!c) throw std::runtime_error("media_maker: no encoder " + t.encoder);
-  s.audio = &t;
+// The encoder `name` for a new stream of `fmt`.
+inline const AVCodec* new_stream(AVFormatContext* fmt, Stream& s, const std::string& name) {
+  const AVCodec* c = avcodec_find_encoder_by_name(name.c_str());
+  if (!c) throw std::runtime_error("media_maker: no encoder " + name);
   s.st = avformat_new_stream(fmt, nullptr);
   s.ctx = avcodec_alloc_context3(c);
+  if (!s.st || !s.ctx) throw std::runtime_error("media_maker: out of memory");
+  return c;
+}
+
+inline void open_audio(AVFormatContext* fmt, Stream& s, const AudioTrack& t) {
+  s.audio = &t;
+  const AVCodec* c = new_stream(fmt, s, t.encoder);
   int rate = t.sample_rate;
   if (c->supported_samplerates) {
     int best = c->supported_samplerates[0];
@@ -114,11 +122,8 @@ inline void open_audio(AVFormatContext* fmt, Stream& s, const AudioTrack& t) {
 }
 
 inline void open_video(AVFormatContext* fmt, Stream& s, const VideoTrack& v) {
-  const AVCodec* c = avcodec_find_encoder_by_name(v.encoder.c_str());
-  if (!c) throw std::runtime_error("media_maker: no encoder " + v.encoder);
   s.video = &v;
-  s.st = avformat_new_stream(fmt, nullptr);
-  s.ctx = avcodec_alloc_context3(c);
+  const AVCodec* c = new_stream(fmt, s, v.encoder);
   s.ctx->width = v.width;
   s.ctx->height = v.height;
   s.ctx->time_base = AVRational{1, v.fps};
