@@ -1,6 +1,6 @@
 // Benchmark: audio decoding speed of libsndfile and FFmpeg on the same files (WAV int16/float, FLAC, OGG
 // Vorbis), FFmpeg alone on the lossy formats (m4a/AAC, mp3, Opus), and the resamplers one-shot vs streamed
-// — the numbers behind the backend choice in src/audio/README.md. The files are made first (not timed).
+// — the numbers behind the backend choice in src/media/README.md. The files are made first (not timed).
 #include <CLI/CLI.hpp>
 
 #include <chrono>
