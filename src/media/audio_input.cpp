@@ -41,6 +41,42 @@ class FfmpegAudioDecoder : public AudioDecoder {
  public:
   FfmpegAudioDecoder(std::unique_ptr<Container> c, const MediaAudioOptions& opt, const AudioLimits& limits)
       : c_(std::move(c)), pcm16_(opt.pcm16) {
+    // The FFmpeg handles are raw pointers: a constructor that throws runs no destructor, so free them here.
+    try {
+      open(opt, limits);
+    } catch (...) {
+      release();
+      throw;
+    }
+  }
+
+  ~FfmpegAudioDecoder() override { release(); }
+
+  const AudioStreamInfo& info() const override { return info_; }
+
+  int64_t read(float* dst, int64_t max_frames) override {
+    const int ch = info_.channels;
+    int64_t n = 0;
+    while (n < max_frames) {
+      const int64_t avail = int64_t(pending_.size() - pos_) / ch;
+      if (avail > 0) {
+        const int64_t k = std::min(avail, max_frames - n);
+        std::memcpy(dst + n * ch, pending_.data() + pos_, size_t(k * ch) * sizeof(float));
+        pos_ += size_t(k * ch);
+        n += k;
+        continue;
+      }
+      if (done_ || !decode_some()) {
+        if (!done_) finish_checks();
+        done_ = true;
+        break;
+      }
+    }
+    return n;
+  }
+
+ private:
+  void open(const MediaAudioOptions& opt, const AudioLimits& limits) {
     const std::string& f = c_->name();
     const std::vector<int> audio = c_->audio_streams();
     if (audio.empty()) fail(f, "no audio stream (the file has " + c_->describe_streams() + ")");
@@ -97,7 +133,7 @@ class FfmpegAudioDecoder : public AudioDecoder {
     }
   }
 
-  ~FfmpegAudioDecoder() override {
+  void release() {
     swr_free(&swr_);
     av_frame_free(&frame_);
     av_packet_free(&pkt_);
@@ -106,30 +142,6 @@ class FfmpegAudioDecoder : public AudioDecoder {
     av_channel_layout_uninit(&swr_in_layout_);
   }
 
-  const AudioStreamInfo& info() const override { return info_; }
-
-  int64_t read(float* dst, int64_t max_frames) override {
-    const int ch = info_.channels;
-    int64_t n = 0;
-    while (n < max_frames) {
-      const int64_t avail = int64_t(pending_.size() - pos_) / ch;
-      if (avail > 0) {
-        const int64_t k = std::min(avail, max_frames - n);
-        std::memcpy(dst + n * ch, pending_.data() + pos_, size_t(k * ch) * sizeof(float));
-        pos_ += size_t(k * ch);
-        n += k;
-        continue;
-      }
-      if (done_ || !decode_some()) {
-        if (!done_) finish_checks();
-        done_ = true;
-        break;
-      }
-    }
-    return n;
-  }
-
- private:
   void check(int rc, const std::string& what) {
     if (rc < 0) fail(c_->name(), what + ": " + av_error_string(rc));
   }
