@@ -2,7 +2,9 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <vector>
 
+#include "audio/stream.h"
 #include "audio/wav.h"
 #include "common/error.h"
 #include "seeds.h"
@@ -54,6 +56,18 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     lim.max_sample_rate = 192000;
     ha2g::Audio a = ha2g::decode_audio(std::string(reinterpret_cast<const char*>(data), size), "fuzz.wav", lim, 1 << 22);
     if (a.channels > 1) (void)ha2g::downmix_mean(a);
+  } catch (const ha2g::Error&) {
+  }
+  try {  // a window: the start is a seek in the file image, not a decode
+    ha2g::AudioLimits lim;
+    lim.max_seconds = 30;
+    lim.max_channels = 8;
+    lim.max_sample_rate = 192000;
+    ha2g::NativeReader r(ha2g::open_sndfile_bytes(std::string(reinterpret_cast<const char*>(data), size), "fuzz.wav", lim),
+                         lim, ha2g::AudioWindow{0.01, 0.05});
+    std::vector<float> buf(4096 * 8);
+    while (r.read(buf.data(), 4096) > 0) {
+    }
   } catch (const ha2g::Error&) {
   }
   return 0;

@@ -234,6 +234,21 @@ TEST(MediaDecode, WindowsFollowLibrosaOffsetAndDuration) {
   std::vector<float> want(whole.samples.begin() + s0, whole.samples.begin() + s0 + n);
   want = resample(want, 22050, 16000);
   EXPECT_EQ(load16k(dir + "/a.wav", -1, true, media::AudioBackend::kAuto, {0.7, 1.3}), want);
+  // The same in a FLAC, where the start is a seek into compressed frames: still the exact frames.
+  {
+    SF_INFO info{};
+    info.samplerate = 22050;
+    info.channels = 1;
+    info.format = SF_FORMAT_FLAC | SF_FORMAT_PCM_16;
+    SNDFILE* f = sf_open((dir + "/a.flac").c_str(), SFM_WRITE, &info);
+    ASSERT_NE(f, nullptr) << sf_strerror(nullptr);
+    sf_writef_float(f, x.data(), sf_count_t(x.size()));
+    sf_close(f);
+  }
+  const Audio flac = load_audio(dir + "/a.flac");
+  std::vector<float> want_flac(flac.samples.begin() + s0, flac.samples.begin() + s0 + n);
+  EXPECT_EQ(load16k(dir + "/a.flac", -1, true, media::AudioBackend::kAuto, {0.7, 1.3}),
+            resample(want_flac, 22050, 16000));
   // audioread path (FFmpeg): int(np.round(offset · sr)).
   test::AudioTrack t;
   t.samples = x;
