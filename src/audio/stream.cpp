@@ -18,6 +18,10 @@ namespace {
 
 constexpr int64_t kBlockFrames = 1 << 16;
 
+void limit_check(bool cond, const std::string& where, const std::string& what, bool too_long) {
+  if (!cond) throw AudioLimitError(where, what, too_long);
+}
+
 std::string hms(double s) {
   char buf[64];
   if (s >= 3600)
@@ -181,19 +185,24 @@ std::unique_ptr<AudioDecoder> try_open_sndfile(const std::string& path, SndfileF
 void check_header(const AudioStreamInfo& in, const AudioLimits& lim, const AudioWindow& w) {
   const std::string& f = in.source;
   require(in.channels >= 1, f, "no audio channels");
-  require(in.channels <= lim.max_channels, f,
-          std::to_string(in.channels) + " audio channels; at most " + std::to_string(lim.max_channels) + " are accepted");
-  require(in.sample_rate >= 1 && in.sample_rate <= lim.max_sample_rate, f,
-          "unsupported sample rate " + std::to_string(in.sample_rate) + " Hz");
+  limit_check(in.channels <= lim.max_channels, f,
+              std::to_string(in.channels) + " audio channels; at most " + std::to_string(lim.max_channels) +
+                  " are accepted",
+              false);
+  limit_check(in.sample_rate >= 1 && in.sample_rate <= lim.max_sample_rate, f,
+              "unsupported sample rate " + std::to_string(in.sample_rate) + " Hz", false);
   require(std::isfinite(w.start_s) && w.start_s >= 0, f, "the start time must be a number of seconds >= 0");
   require(std::isfinite(w.duration_s), f, "the duration must be a number of seconds");
   const double limit = lim.max_seconds;
   const double end = w.duration_s >= 0 ? w.start_s + w.duration_s : -1;
-  require(end <= limit, f, "the part asked for ends at " + hms(end) + ", past the " + hms(limit) + " limit (--max-duration)");
+  limit_check(end <= limit, f,
+              "the part asked for ends at " + hms(end) + ", past the " + hms(limit) + " limit (" + lim.duration_option + ")",
+              true);
   if (in.frames >= 0) {
     const double declared = double(in.frames) / in.sample_rate;
     const double used = end >= 0 ? std::min(declared, end) : declared;
-    require(used <= limit, f, "is " + hms(declared) + " long, more than the " + hms(limit) + " limit (--max-duration)");
+    limit_check(used <= limit, f,
+                "is " + hms(declared) + " long, more than the " + hms(limit) + " limit (" + lim.duration_option + ")", true);
     require(w.start_s == 0 || w.start_s < declared, f,
             "the start " + hms(w.start_s) + " is past the end of the audio (" + hms(declared) + ")");
   }
@@ -227,7 +236,7 @@ void NativeReader::check_block(const float* x, int64_t frames) const {
     if (std::fabs(double(x[i])) > limits_.max_abs_sample) {
       std::snprintf(buf, sizeof buf, "sample value %g at %.3f s is out of range (|x| > %g)", double(x[i]), t,
                     limits_.max_abs_sample);
-      fail(info().source, buf);
+      throw AudioLimitError(info().source, buf, false);
     }
   }
 }
@@ -239,13 +248,16 @@ int64_t NativeReader::read(float* dst, int64_t max_frames) {
     const int64_t got = src_->read(to, n);
     decoded_ += got;
     if (decoded_ > cap_)
-      fail(f, "longer than the " + hms(limits_.max_seconds) + " limit (--max-duration); decoding stopped there");
+      throw AudioLimitError(f, "longer than the " + hms(limits_.max_seconds) + " limit (" + limits_.duration_option +
+                                   "); decoding stopped there",
+                            true);
     return got;
   };
   if (!skipped_) {
     skipped_ = true;
     if (skip_ > 0) {
-      require(skip_ <= cap_, f, "the start is past the " + hms(limits_.max_seconds) + " limit (--max-duration)");
+      limit_check(skip_ <= cap_, f,
+                  "the start is past the " + hms(limits_.max_seconds) + " limit (" + limits_.duration_option + ")", true);
       const int64_t got = src_->skip(skip_);
       decoded_ += got;
       if (got < skip_)

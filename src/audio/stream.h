@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "audio/resample.h"
+#include "common/error.h"
 
 namespace ha2g {
 
@@ -19,6 +20,19 @@ struct AudioLimits {
   // Finite samples larger than this are refused: above ~1e17 the float32 power spectrum overflows to
   // inf and the features become NaN. (Scale does not change the log-mel, whose reference is its max.)
   double max_abs_sample = 1e15;
+  std::string duration_option = "--max-duration";  // named in the message when max_seconds is exceeded
+};
+
+// The Error thrown when audio breaks its AudioLimits (readable, but more than is accepted): a server
+// answers these differently from unreadable or damaged files. too_long: the duration limit.
+class AudioLimitError : public Error {
+ public:
+  AudioLimitError(std::string where, std::string what, bool too_long)
+      : Error(std::move(where), std::move(what)), too_long_(too_long) {}
+  bool too_long() const { return too_long_; }
+
+ private:
+  bool too_long_;
 };
 
 // Which part of the audio to read, as librosa.load(offset=, duration=).
