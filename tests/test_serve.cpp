@@ -17,6 +17,7 @@
 #include "serve/request.h"
 #include "serve/results.h"
 #include "serve/work_queue.h"
+#include "media_maker.h"
 #include "serve_harness.h"
 
 namespace fs = std::filesystem;
@@ -362,6 +363,61 @@ TEST_F(ServeApi, GesturesMatchTheGenerateCommand) {
   EXPECT_NE(bvh->get_header_value("X-Ha2g-Seed"), mp4->get_header_value("X-Ha2g-Seed"));
 }
 
+// Uploads are read as `generate` reads files: any audio or video container, the same gestures as the CLI
+// gives for the same file; a video without sound, a cut file and a long one get 415, 422 and 413.
+TEST_F(ServeApi, AnyContainerUploadMatchesTheCli) {
+  const std::string d = dir() + "/containers";
+  fs::create_directories(d);
+  ha2g::test::AudioTrack t;
+  t.samples = ha2g::test::speechlike_audio(1.0, 22050);
+  t.sample_rate = 22050;
+  ha2g::test::VideoTrack v;
+  ha2g::test::write_media(d + "/talk.m4a", "ipod", {t});
+  ha2g::test::write_media(d + "/talk.mp4", "mp4", {t}, &v);
+  ha2g::test::write_media(d + "/silent.mp4", "mp4", {}, &v);
+  ha2g::test::AudioTrack t3 = t;  // 3 s, cut in half: more audio lost than a codec's padding explains
+  t3.samples = ha2g::test::speechlike_audio(3.0, 22050);
+  ha2g::test::VideoTrack v3 = v;
+  v3.frames = 75;
+  ha2g::test::write_media(d + "/fast.mp4", "mp4", {t3}, &v3, true);
+  const std::string fast = slurp_file(d + "/fast.mp4");
+  std::ofstream(d + "/cut.mp4", std::ios::binary) << fast.substr(0, fast.size() / 2);  // index kept, data cut
+  ha2g::test::AudioTrack long_track = t;
+  long_track.samples = ha2g::test::speechlike_audio(25.0, 22050);
+  ha2g::test::write_media(d + "/long.m4a", "ipod", {long_track});
+
+  auto c = client(srv());
+  for (const char* name : {"talk.m4a", "talk.mp4"}) {
+    auto r = c.Post("/v1/gestures", form(d + "/" + name, {{"seed", "5"}, {"speaker", "1"}, {"asr", "off"}}, name));
+    ASSERT_TRUE(r) << name;
+    ASSERT_EQ(r->status, 200) << name << ": " << r->body;
+    json s = json::parse(r->body);
+    // 1 s at 15 fps; AAC's padding may add a frame.
+    EXPECT_GE(s["n_frames"].get<int>(), 15) << name;
+    EXPECT_LE(s["n_frames"].get<int>(), 16) << name;
+    const std::string out = dir() + "/cli_" + name;
+    std::string log;
+    ASSERT_EQ(ha2g::test::run(exe() + " generate -q --audio " + d + "/" + name + " --model " + model_path() +
+                                  " --seed 5 --speaker 1 --asr off --formats json --out " + out, &log),
+              0)
+        << log;
+    const json cli = json::parse(slurp_file(out + "/gestures.json"));
+    EXPECT_EQ(s["keypoints"], cli["keypoints"]) << name;
+    EXPECT_EQ(s["settings"], cli["settings"]) << name;
+  }
+  auto expect = [&](const std::string& file, int status, const std::string& part) {
+    auto r = c.Post("/v1/gestures", form(d + "/" + file, {}, file));
+    ASSERT_TRUE(r) << file;
+    EXPECT_EQ(r->status, status) << file << ": " << r->body;
+    const std::string err = json::parse(r->body).value("error", "");
+    EXPECT_NE(err.find(part), std::string::npos) << file << ": " << err;
+    EXPECT_EQ(err.find(dir()), std::string::npos) << "the server's temporary path leaked: " << err;
+  };
+  expect("silent.mp4", 415, "no audio stream");
+  expect("cut.mp4", 422, "truncated");
+  expect("long.m4a", 413, "--max-seconds");
+}
+
 TEST_F(ServeApi, WordsUploadAndRealSpeech) {
   HA2G_REQUIRE_SHARED("data/speech/praatio_bobby.wav");
   const std::string sp = ha2g::test::shared_dir() + "/data/speech/";
@@ -610,7 +666,7 @@ TEST_F(ServeApi, BadInputGetsTheRightStatus) {
   {
     const std::string empty = dir() + "/empty.wav";
     ha2g::write_wav(empty, std::vector<float>{}, 16000);
-    expect(c.Post("/v1/gestures", slurp_file(empty), "audio/wav"), 422, "no samples", "empty audio");
+    expect(c.Post("/v1/gestures", slurp_file(empty), "audio/wav"), 422, "no audio samples", "empty audio");
   }
   expect(c.Post("/v1/gestures", "", "audio/wav"), 400, "no audio", "empty body");
   expect(c.Post("/v1/gestures", form(wav(25.0), {})), 413, "--max-seconds", "too long");

@@ -27,6 +27,7 @@
 #include "common/error.h"
 #include "common/runtime.h"
 #include "ha2g/version.h"
+#include "media/audio_input.h"
 #include "render/motion.h"
 #include "serve/assets.h"
 #include "serve/metrics.h"
@@ -72,26 +73,30 @@ struct Cancelled {};
 
 thread_local Clock::time_point tl_request_start;
 
-// The upload's audio as `generate` reads it, with the limits checked from the header before decoding and
-// again while decoding (a header may lie): 415 not audio, 422 unusable, 413 too long.
+// The upload's audio as `generate` reads it (any audio or video file, media/), with the limits checked from
+// the header before decoding and again while decoding (a header may lie): 415 not readable as speech,
+// 413 too long, 422 damaged or otherwise unusable. Messages leave out the server's temporary file name.
 std::vector<float> decode_upload(const std::string& path, const std::string& resampler, double max_seconds) {
-  AudioInfo info;
+  media::AudioInput in;
+  in.path = path;
+  in.read.limits.max_seconds = max_seconds;
+  in.read.limits.duration_option = "--max-seconds";
+  in.read.resampler = parse_resampler(resampler, "resampler");
+  auto refused = [](const AudioLimitError& e) { return HttpError(e.too_long() ? 413 : 422, "audio: " + e.detail()); };
+  std::unique_ptr<AudioReader> reader;
   try {
-    info = probe_audio(path);
-  } catch (const Error&) {
-    throw HttpError(415, "the upload is not audio this server can read (WAV, FLAC, OGG/Vorbis/Opus, AIFF, ...)");
-  }
-  if (info.frames <= 0) throw HttpError(422, "the audio has no samples");
-  if (info.duration_s() > max_seconds)
-    throw HttpError(413, "the audio is " + fmt_seconds(info.duration_s()) + " long; this server takes at most " +
-                             fmt_seconds(max_seconds) + " (--max-seconds)");
-  const int64_t max_frames = int64_t(std::ceil(max_seconds * info.sample_rate)) + 1;
-  try {
-    return load_audio_16k(path, parse_resampler(resampler, "resampler"), 16000, max_frames);
+    reader = media::open_audio_input(in);
+  } catch (const AudioLimitError& e) {
+    throw refused(e);
   } catch (const Error& e) {
-    // The message names the server's temporary file: report only what is wrong with the audio.
-    const bool too_long = e.detail().rfind("too long", 0) == 0;
-    throw HttpError(too_long ? 413 : 422, "audio: " + (too_long ? "longer than --max-seconds" : e.detail()));
+    throw HttpError(415, "the upload is not audio or video this server can read: " + e.detail());
+  }
+  try {
+    return reader->read_all();
+  } catch (const AudioLimitError& e) {
+    throw refused(e);
+  } catch (const Error& e) {
+    throw HttpError(422, "audio: " + e.detail());
   }
 }
 
