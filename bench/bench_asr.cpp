@@ -1,9 +1,12 @@
 // Benchmark: quality and speed of speech recognition and forced alignment on real speech with reference
 // word TextGrids (../shared/data/speech: three BEAT2 takes and the praatIO sentence), and what recognized
 // words cost at the gesture level (mean |Δ dir vec| against generating with the reference words).
-// Usage: bench_asr [--data DIR] [--threads N] [--model M] [--gestures 0|1] [--json OUT.json]
+// Usage: bench_asr [--data DIR | --clip AUDIO:TEXTGRID ...] [--threads N] [--model M] [--gestures 0|1] [--json OUT.json]
+// The audio is read as `generate` reads it (any audio or video file).
 // Targets (issue #15): alignment median |Δstart| ≤ 0.05 s, p90 ≤ 0.15 s; recognition faster than 2× real time.
 #include <sys/resource.h>
+
+#include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -20,6 +23,7 @@
 #include "common/error.h"
 #include "common/runtime.h"
 #include "infer/generate.h"
+#include "media/audio_input.h"
 #include "modelfile/model_file.h"
 #include "text/words.h"
 
@@ -29,7 +33,7 @@ namespace fs = std::filesystem;
 namespace {
 
 struct Item {
-  std::string name, wav, textgrid;
+  std::string name, wav, textgrid;  // wav: any audio or video file
 };
 
 double quantile(std::vector<double> v, double q) {
@@ -75,27 +79,37 @@ double mean_abs_diff(const torch::Tensor& a, const torch::Tensor& b) {
 
 int main(int argc, char** argv) {
   std::string data = "../shared/data/speech", model, json_out;
+  std::vector<std::string> clips;
   int threads = 0;
-  bool do_gestures = true;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string k = argv[i], v = argv[i + 1];
-    if (k == "--data") data = v;
-    else if (k == "--threads") threads = std::stoi(v);
-    else if (k == "--model") model = v;
-    else if (k == "--gestures") do_gestures = v != "0";
-    else if (k == "--json") json_out = v;
-    else {
-      std::fprintf(stderr, "unknown option %s\n", k.c_str());
-      return 2;
-    }
-  }
+  int do_gestures = 1;
+  CLI::App app{"Speech recognition and forced alignment against reference word TextGrids: WER, alignment error\n"
+               "quantiles, time and CPU per second of audio, and the gesture-level cost of recognized words."};
+  app.add_option("--data", data, "folder of the default clips (three BEAT2 takes, the praatIO sentence)")
+      ->capture_default_str();
+  app.add_option("--clip", clips, "AUDIO:TEXTGRID instead of the default clips (any audio or video file; repeatable)");
+  app.add_option("--threads", threads, "decoders in parallel (0 = all cores, at most 4)")->capture_default_str();
+  app.add_option("--model", model, "model for the gesture-level comparison (default: the default model)");
+  app.add_option("--gestures", do_gestures, "1 = compare gestures generated with each word list, 0 = skip")
+      ->capture_default_str()
+      ->check(CLI::IsMember({0, 1}));
+  app.add_option("--json", json_out, "write the per-clip report here");
+  app.footer("\nExample:\n  build/bench/bench_asr --data ../shared/data/speech --threads 2 --json asr.json");
+  CLI11_PARSE(app, argc, argv);
   try {
-    const std::vector<Item> items = {
+    std::vector<Item> items = {
         {"2_scott_0_2_2", data + "/2_scott_0_2_2.wav", data + "/2_scott_0_2_2.TextGrid"},
         {"2_scott_0_3_3", data + "/2_scott_0_3_3.wav", data + "/2_scott_0_3_3.TextGrid"},
         {"2_scott_0_4_4", data + "/2_scott_0_4_4.wav", data + "/2_scott_0_4_4.TextGrid"},
         {"praatio_bobby", data + "/praatio_bobby.wav", data + "/praatio_bobby_words.TextGrid"},
     };
+    if (!clips.empty()) {
+      items.clear();
+      for (const std::string& c : clips) {
+        const size_t colon = c.rfind(':');
+        require(colon != std::string::npos && colon > 0 && colon + 1 < c.size(), "--clip", "expected AUDIO:TEXTGRID, got '" + c + "'");
+        items.push_back({fs::path(c.substr(0, colon)).stem().string(), c.substr(0, colon), c.substr(colon + 1)});
+      }
+    }
     asr::AsrOptions o;
     if (threads > 0) o.threads = threads;
     use_all_cores(threads);
@@ -110,7 +124,9 @@ int main(int argc, char** argv) {
                 "Δdir asr | Δdir aligned | Δdir none |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (const Item& it : items) {
       require(fs::exists(it.wav) && fs::exists(it.textgrid), it.wav, "missing (this benchmark needs ../shared)");
-      const std::vector<float> x = load_audio_16k(it.wav);
+      media::AudioInput in;
+      in.path = it.wav;
+      const std::vector<float> x = media::load_audio_input(in);
       const std::vector<Word> ref = load_words(it.textgrid);
       WordReadOptions raw;
       raw.normalize = false;  // the transcript as written ("you're"): the aligner's own spelling rules apply

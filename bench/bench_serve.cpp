@@ -1,6 +1,7 @@
 // Benchmark of `ha2g serve` in process: C clients × R requests of S seconds of speech over loopback HTTP;
 // prints throughput, latency percentiles, time to the first streamed frames and the server's RSS.
 // Usage: bench_serve [--model M] [--clients 4] [--requests 10] [--seconds 10] [--workers 1] [--stream]
+#include <CLI/CLI.hpp>
 #include <httplib.h>
 #include <stdlib.h>
 #include <unistd.h>
@@ -61,28 +62,17 @@ int main(int argc, char** argv) {
   int clients = 4, requests = 10;
   double seconds = 10;
   bool stream = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "error: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--model") o.model_path = next();
-    else if (a == "--clients") clients = std::stoi(next());
-    else if (a == "--requests") requests = std::stoi(next());
-    else if (a == "--seconds") seconds = std::stod(next());
-    else if (a == "--workers") o.workers = std::stoi(next());
-    else if (a == "--threads") o.threads = std::stoi(next());
-    else if (a == "--stream") stream = true;
-    else {
-      std::fprintf(stderr, "usage: bench_serve [--model M] [--clients C] [--requests R] [--seconds S] [--workers W] "
-                           "[--threads T] [--stream]\n");
-      return 2;
-    }
-  }
+  CLI::App app{"`ha2g serve` in process: C clients x R requests of S seconds of speech over loopback HTTP;\n"
+               "throughput, latency percentiles, time to the first streamed frames, the server's RSS."};
+  app.add_option("--model", o.model_path, "model file (default: the default model)");
+  app.add_option("--clients", clients, "clients at the same time")->capture_default_str()->check(CLI::Range(1, 256));
+  app.add_option("--requests", requests, "requests per client")->capture_default_str()->check(CLI::Range(1, 100000));
+  app.add_option("--seconds", seconds, "speech per request")->capture_default_str()->check(CLI::Range(0.1, 600.0));
+  app.add_option("--workers", o.workers, "the server's --workers")->capture_default_str();
+  app.add_option("--threads", o.threads, "the server's --threads (0 = all cores)")->capture_default_str();
+  app.add_flag("--stream", stream, "NDJSON streaming requests (measures the first frames)");
+  app.footer("\nExample:\n  build/bench/bench_serve --clients 4 --requests 10 --seconds 10 --stream");
+  CLI11_PARSE(app, argc, argv);
   o.queue = size_t(std::max(16, clients * 2));
   try {
     ha2g::serve::GestureServer server(o);
