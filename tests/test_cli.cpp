@@ -84,7 +84,7 @@ TEST(Cli, CommandTableAndExamplesFromTheRegistry) {
   EXPECT_NE(out.find("Commands:"), std::string::npos) << out;
   const std::vector<std::string> names = registered_commands();
   for (const char* must : {"generate", "say", "render", "import", "dataset", "train", "train-ae", "evaluate",
-                           "evaluate-motion", "parity", "model", "version"})
+                           "evaluate-motion", "parity", "model", "version", "transcribe", "serve"})
     EXPECT_NE(std::find(names.begin(), names.end(), must), names.end()) << must;
   std::string help;
   EXPECT_EQ(run(exe() + " --help", &help), 0);
