@@ -9,6 +9,7 @@
 #include "cli/command.h"
 #include "common/atomic_file.h"
 #include "common/runtime.h"
+#include "media/video_input.h"
 #include "app/pipeline.h"
 #include "text/tts.h"
 #include "text/words.h"
@@ -114,6 +115,9 @@ Command generate_cmd(
           args.p.side_by_side = {input.path, input.media.stream, input.read.window.start_s};
           args.p.audio_limits = input.read.limits;
           if (args.formats.find("mp4") == std::string::npos) args.formats += ",mp4";
+          // A source without a picture fails now, before decoding, recognition and the output folder
+          // (run_pipeline checks it too, for its other callers).
+          media::VideoReader(input.path, args.p.height);
         }
         AudioStreamInfo info;
         std::vector<float> samples = media::load_audio_input(input, &info);
