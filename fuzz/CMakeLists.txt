@@ -108,7 +108,11 @@ function(ha2g_add_fuzz name)
   endif()
 endfunction()
 
-ha2g_add_fuzz(fuzz_wav SOURCES ${HA2G_SRC}/audio/wav.cpp LIBS PkgConfig::SNDFILE)
+set(HA2G_FUZZ_AUDIO ${HA2G_SRC}/audio/wav.cpp ${HA2G_SRC}/audio/stream.cpp ${HA2G_SRC}/audio/resample.cpp)
+ha2g_add_fuzz(fuzz_wav SOURCES ${HA2G_FUZZ_AUDIO} LIBS PkgConfig::SNDFILE PkgConfig::SOXR Threads::Threads)
+ha2g_add_fuzz(fuzz_media SOURCES ${HA2G_SRC}/media/container.cpp ${HA2G_SRC}/media/audio_input.cpp
+              ${HA2G_SRC}/media/video_input.cpp ${HA2G_FUZZ_AUDIO}
+              LIBS PkgConfig::FFMPEG PkgConfig::SNDFILE PkgConfig::SOXR Threads::Threads)
 ha2g_add_fuzz(fuzz_words)
 ha2g_add_fuzz(fuzz_npy TORCH)
 ha2g_add_fuzz(fuzz_safetensors TORCH)
@@ -121,3 +125,9 @@ ha2g_add_fuzz(fuzz_checkpoint TORCH MAX_LEN 262144)
 ha2g_add_fuzz(fuzz_manifest TORCH)
 ha2g_add_fuzz(fuzz_record TORCH MAX_LEN 262144)
 ha2g_add_fuzz(fuzz_lmdb TORCH MAX_LEN 524288)
+ha2g_add_fuzz(fuzz_serve_request SOURCES ${HA2G_SRC}/serve/request.cpp ${HA2G_FUZZ_AUDIO}
+              LIBS PkgConfig::HTTPLIB PkgConfig::SOXR PkgConfig::SNDFILE Threads::Threads)
+ha2g_add_fuzz(fuzz_bvh SOURCES ${HA2G_SRC}/motion/bvh.cpp ${HA2G_SRC}/motion/rotation.cpp)
+ha2g_add_fuzz(fuzz_npz TORCH SOURCES ${HA2G_SRC}/io/npz.cpp ${HA2G_SRC}/io/zip_writer.cpp
+              ${HA2G_SRC}/motion/smplx.cpp ${HA2G_SRC}/motion/smplx_tables.cpp ${HA2G_SRC}/motion/keypoints.cpp
+              ${HA2G_SRC}/motion/rotation.cpp)

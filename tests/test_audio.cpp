@@ -137,16 +137,16 @@ TEST(Wav, LongAudioAndHugeSamplesAreRefused) {
   };
   // 5 hours at 1 Hz: 18000 frames, 36 kB — longer than the 4 h default, though tiny.
   const std::string five_hours = wav_bytes(1, 1, 1, 16, std::string(2 * 5 * 3600, '\0'));
-  refused(five_hours, "long.wav", "too long");
+  refused(five_hours, "long.wav", "more than the");
   AudioLimits six_hours;
   six_hours.max_seconds = 6 * 3600;
-  EXPECT_EQ(decode_audio(five_hours, "long.wav", int64_t(1) << 28, six_hours).frames(), 5 * 3600);
+  EXPECT_EQ(decode_audio(five_hours, "long.wav", six_hours).frames(), 5 * 3600);
   float big[2] = {0.25f, 1e17f};
   refused(wav_bytes(3, 1, 16000, 32, std::string(reinterpret_cast<const char*>(big), sizeof(big))), "huge.wav",
-          "magnitude");
+          "out of range");
   AudioLimits mono;
   mono.max_channels = 1;
-  EXPECT_THROW(decode_audio(wav_bytes(1, 2, 16000, 16, std::string(8, '\0')), "stereo.wav", int64_t(1) << 28, mono), Error);
+  EXPECT_THROW(decode_audio(wav_bytes(1, 2, 16000, 16, std::string(8, '\0')), "stereo.wav", mono), Error);
 }
 
 TEST(Wav, SharedFilesLoad) {

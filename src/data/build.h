@@ -36,11 +36,16 @@ struct BuildOptions {
   std::string words_from = "file";
   asr::AsrOptions asr;
   int64_t map_size_bytes = int64_t(1) << 36;
+  std::string bvh_map;             // joint map for BVH keypoint files ("" = detected)
+  std::string smplx_model;         // SMPL-X model for .npz keypoint files ("" = the built-in rest skeleton)
 };
 
 // Builds `out_dir` from `clips_dir`. Returns the build report (also stored in the metadata):
 // counts of clips and windows per split and per rejection reason, and the filters applied.
 nlohmann::json build_dataset(const std::string& clips_dir, const std::string& out_dir, const BuildOptions& opt);
+// The same from clips listed in memory, with paths relative to `clips_dir` (e.g. a BEAT2 root; data/beat2.h).
+nlohmann::json build_dataset(const std::vector<ClipSpec>& clips, const std::string& clips_dir, const std::string& out_dir,
+                             const BuildOptions& opt);
 
 // Pieces of the build, exposed for tests and tools.
 // Number of windows of a K-frame clip: floor((K − window)/stride) + 1, 0 when K < window.

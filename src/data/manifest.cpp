@@ -7,6 +7,7 @@
 
 #include "common/atomic_file.h"
 #include "common/error.h"
+#include "motion/formats.h"
 
 namespace ha2g::data {
 namespace fs = std::filesystem;
@@ -57,9 +58,15 @@ std::vector<ClipSpec> parse_manifest(std::string_view text, const std::string& p
     if (c.video.empty()) c.video = c.name;
     c.speaker = str("speaker", false);
     if (c.speaker.empty()) c.speaker = c.video;
-    require(j.contains("fps") && j["fps"].is_number(), where, "missing numeric \"fps\" (keypoint frame rate)");
-    c.fps = j["fps"].get<double>();
-    require(std::isfinite(c.fps) && c.fps > 0 && c.fps <= 1000, where, "\"fps\" must be in (0, 1000]");
+    // BVH and SMPL-X files carry their frame rate ("fps" then overrides it); .npy keypoints need one.
+    if (j.contains("fps") || !motion::is_motion_file(c.keypoints)) {
+      require(j.contains("fps") && j["fps"].is_number(), where, "missing numeric \"fps\" (keypoint frame rate)");
+      c.fps = j["fps"].get<double>();
+      require(std::isfinite(c.fps) && c.fps > 0 && c.fps <= 1000, where, "\"fps\" must be in (0, 1000]");
+    }
+    c.split = str("split", false);
+    require(c.split.empty() || c.split == "train" || c.split == "val" || c.split == "test", where,
+            "\"split\" must be train, val or test");
     c.transcript = str("transcript", false);
     if (!j.contains("words")) {
       // Checked by the build: only --words-from asr|align can do without.
@@ -111,8 +118,10 @@ std::vector<std::string> paths_outside(const std::vector<ClipSpec>& clips, const
 void write_manifest(const std::string& dir, const std::vector<ClipSpec>& clips) {
   write_file_atomic((fs::path(dir) / "clips.jsonl").string(), [&](std::ostream& o) {
     for (const auto& c : clips) {
-      nlohmann::json j{{"name", c.name}, {"audio", c.audio}, {"keypoints", c.keypoints}, {"fps", c.fps},
-                       {"video", c.video}, {"speaker", c.speaker}};
+      nlohmann::json j{{"name", c.name}, {"audio", c.audio}, {"keypoints", c.keypoints}, {"video", c.video},
+                       {"speaker", c.speaker}};
+      if (c.fps > 0) j["fps"] = c.fps;
+      if (!c.split.empty()) j["split"] = c.split;
       if (!c.transcript.empty()) j["transcript"] = c.transcript;
       if (!c.has_words()) {
         // no words: --words-from asr|align

@@ -15,10 +15,12 @@ namespace ha2g::data {
 // Paths are relative to the manifest's folder. "words" may also be an inline array [[word, start, end], …].
 // "transcript" (a text file of the folder, or the text itself) is what --words-from align aligns; with
 // --words-from asr|align "words" may be absent.
-// "video" defaults to the name, "speaker" to the video.
+// "video" defaults to the name, "speaker" to the video. "keypoints" may be a BVH or SMPL-X .npz (by
+// extension; motion/convert.h), whose own frame rate is used unless "fps" is given. "split" (train, val,
+// test) overrides the published rule by clip index.
 struct ClipSpec {
-  std::string name, audio, keypoints, words_file, video, speaker, transcript;
-  double fps = 0;
+  std::string name, audio, keypoints, words_file, video, speaker, transcript, split;
+  double fps = 0;  // 0 = the motion file's own rate
   bool inline_words = false;
   std::vector<WindowRecord::Word> words;  // when inline
   int64_t line = 0;                       // manifest line, for messages

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "common/error.h"
+#include "common/runtime.h"
 #include "io/safetensors.h"
 #include "model/model_size.h"
 #include "modelfile/model_meta.h"
@@ -35,11 +36,19 @@ std::map<std::string, torch::Tensor> for_storage(const StateDict& sd, bool f16) 
   return out;
 }
 
-}  // namespace
+// The metadata of a model file (format, config, vocabularies: model_meta); the tensors stay in `tf`.
+LoadedModel read_model_meta(const TensorFile& tf, const std::string& path) {
+  ModelFileMeta m = parse_model_file_meta(tf, path);
+  LoadedModel r;
+  r.config = std::move(m.config);
+  r.info = std::move(m.info);
+  r.has_discriminator = m.has_discriminator;
+  return r;
+}
 
-void save_model_file(const std::string& path, HA2GModel& model, const ModelFileInfo& info, const SaveModelOptions& opt) {
-  const ModelConfig& cfg = model->config();
-  StateDict sd = state_dict(*model);
+// The model file of any network (HA2G or a baseline): its state dict and the config/vocabulary metadata.
+void save_model_tensors(const std::string& path, const ModelConfig& cfg, StateDict sd, const ModelFileInfo& info,
+                        const SaveModelOptions& opt) {
   if (!opt.include_discriminator)
     for (auto it = sd.begin(); it != sd.end();) it = it->first.rfind("dis.", 0) == 0 ? sd.erase(it) : std::next(it);
   require(info.words.empty() || int64_t(info.words.size()) == cfg.n_words, path,
@@ -67,14 +76,23 @@ void save_model_file(const std::string& path, HA2GModel& model, const ModelFileI
   save_safetensors(path, for_storage(sd, opt.float16), meta, /*digest=*/true);
 }
 
+}  // namespace
+
+void save_model_file(const std::string& path, HA2GModel& model, const ModelFileInfo& info, const SaveModelOptions& opt) {
+  save_model_tensors(path, model->config(), state_dict(*model), info, opt);
+}
+
+void save_baseline_file(const std::string& path, BaselineModel& model, const ModelFileInfo& info,
+                        const SaveModelOptions& opt) {
+  save_model_tensors(path, model->config(), state_dict(*model), info, opt);
+}
+
 static LoadedModel load_model_impl(const std::string& path, torch::Device device, bool build) {
   TensorFile tf = load_safetensors(path);
-  LoadedModel r;
-  ModelFileMeta m = parse_model_file_meta(tf, path);
-  r.config = std::move(m.config);
-  r.info = std::move(m.info);
-  r.has_discriminator = m.has_discriminator;
+  LoadedModel r = read_model_meta(tf, path);
   if (!build) return r;
+  require(r.config.model == ModelKind::kHierarchy, path,
+          std::string("holds the baseline '") + enum_name(r.config.model) + "', not HA2G");
   int64_t values = 0;  // the config is the file's: a model larger than its tensors is refused unbuilt
   for (const auto& [k, t] : tf.tensors) values += t.numel();
   check_model_size(r.config, path, values);
@@ -89,6 +107,29 @@ static LoadedModel load_model_impl(const std::string& path, torch::Device device
 }
 
 LoadedModel load_model_file(const std::string& path, torch::Device device) { return load_model_impl(path, device, true); }
+
+LoadedBaseline load_baseline_file(const std::string& path, torch::Device device) {
+  TensorFile tf = load_safetensors(path);
+  LoadedModel m = read_model_meta(tf, path);
+  require(m.config.model != ModelKind::kHierarchy, path, "holds an HA2G model, not a baseline");
+  LoadedBaseline r;
+  r.config = m.config;
+  r.info = m.info;
+  r.model = BaselineModel(r.config);
+  StateDict sd = tf.tensors;
+  if (!m.has_discriminator && r.model->discriminator())  // keep the fresh D (inference does not use it)
+    for (auto& [k, v] : state_dict(*r.model->discriminator(), "dis.")) sd.emplace(k, v);
+  load_state_dict(*r.model, sd, path);
+  r.model->eval();
+  r.model->to(device);
+  return r;
+}
+
+ModelKind model_file_kind(const std::string& path) {
+  ModelConfig c;
+  read_model_file_info(path, &c);
+  return c.model;
+}
 
 ModelFileInfo read_model_file_info(const std::string& path, ModelConfig* config) {
   auto r = load_model_impl(path, torch::kCPU, false);
@@ -137,17 +178,9 @@ std::string default_model_path() {
     if (fs::exists(env)) return env;
     tried.push_back(std::string("$HA2G_MODEL=") + env);
   }
-  std::vector<fs::path> dirs;
   std::error_code ec;
-  fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    dirs.push_back(exe.parent_path() / ".." / "models");
-    dirs.push_back(exe.parent_path() / "models");
-    dirs.push_back(exe.parent_path() / ".." / "share" / "ha2g" / "models");
-  }
-  if (std::string(HA2G_SOURCE_MODELS_DIR).size()) dirs.push_back(HA2G_SOURCE_MODELS_DIR);
-  for (const auto& d : dirs) {
-    fs::path p = (d / kName).lexically_normal();
+  for (const auto& d : data_dirs("models", HA2G_SOURCE_MODELS_DIR)) {
+    fs::path p = (fs::path(d) / kName).lexically_normal();
     if (fs::exists(p, ec)) return p.string();
     tried.push_back(p.string());
   }
