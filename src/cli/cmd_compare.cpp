@@ -92,6 +92,9 @@ int run_compare(const CompareArgs& a) {
 
 Command compare_cmd(
     "compare",
+    {"--models A,B,... --data DIR --ae AE [--split val|test] [--out DIR]",
+     "HA2G and the baselines on the same windows: the results table (md/csv/json) and the BC-vs-threshold figure",
+     "ha2g compare --models ha2g=run1/best.safetensors,s2g=s2g/best.safetensors --data synth --ae ae.safetensors --out cmp"},
     "Evaluate several models (HA2G and the baselines, any mix) on the same windows with the same seed and FGD\n"
     "network, as `ha2g evaluate` does each: writes <out>/compare.md, compare.csv, compare.json (the results table:\n"
     "FGD, BC both variants, Diversity both pairings, L1) and <out>/bc_threshold.csv / .png (the paper's Fig. 1:\n"

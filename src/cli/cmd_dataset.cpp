@@ -146,8 +146,8 @@ int run_info(const std::string& dir, bool json) {
 }
 
 Command cmd("dataset",
-    {"build --clips DIR --out DIR [--words-from file|asr|align] | info DIR | synth --out DIR [--minutes M] [--speakers S] [--seed N]",
-     "LMDB datasets of training windows: build from clips (wav + keypoints .npy + words, or words recognized / aligned from the audio), inspect, or synthesize a test corpus (espeak-ng speech + speech-driven gestures)",
+    {"build --clips DIR | --from beat2 ROOT --out DIR [--words-from file|asr|align] | info DIR | verify DIR | synth --out DIR [--minutes M] [--speakers S] [--seed N]",
+     "LMDB datasets of training windows: build from clips (wav + keypoints .npy/.bvh/SMPL-X .npz + words, or words recognized / aligned from the audio) or from BEAT2's folder, inspect, verify every record, or synthesize a test corpus",
      "ha2g dataset synth --out synth --minutes 2 --speakers 2 --seed 1"},
             "Build, inspect or synthesize datasets (LMDB of 42-frame windows; see docs/datasets.md).\n"
             "  build --clips DIR --out DIR   from a folder with clips.jsonl (wav + keypoints .npy/.bvh/.npz + words per clip)\n"

@@ -42,11 +42,13 @@ void add_source_options(CLI::App* c, Args& a) {
 
 Command cmd(
     "motion",
+    {"convert IN --out OUT [--fps 15] [--skeleton ted_expressive|ted_gesture] [--bvh-map NAME|FILE] [--bvh-skeleton avatar.bvh] | info FILE | maps [--show NAME]",
+     "real motion in and out: BVH (any skeleton; presets beat, zeggs, genea, ha2g, or a YAML map) and SMPL-X .npz (BEAT2) to our keypoints (.json/.npy) or BVH",
+     "ha2g motion convert 2_scott_0_1_1.npz --out scott.json --fps 15"},
     "Real motion in and out (docs/motion.md):\n"
     "  convert IN --out OUT   BVH (any skeleton) / SMPL-X .npz (BEAT2) / gestures.json / .npy → .json, .npy or .bvh\n"
     "  info FILE              what a motion file holds (joints, frames, rate, header problems, joint map)\n"
-    "  maps [--show NAME]     the joint-map presets (and one as a YAML template)\n"
-    "Example: ha2g motion convert 2_scott_0_1_1.npz --out scott.json --fps 15",
+    "  maps [--show NAME]     the joint-map presets (and one as a YAML template)",
     [](CLI::App& app) {
       app.require_subcommand(1);
       auto a = std::make_shared<Args>();

@@ -228,7 +228,12 @@ void count(nlohmann::json& j, const std::string& key, int64_t n = 1) {
 }  // namespace
 
 nlohmann::json build_dataset(const std::string& clips_dir, const std::string& out_dir, const BuildOptions& opt) {
-  const auto specs = read_manifest(clips_dir);
+  return build_dataset(read_manifest(clips_dir), clips_dir, out_dir, opt);
+}
+
+nlohmann::json build_dataset(const std::vector<ClipSpec>& specs, const std::string& clips_dir, const std::string& out_dir,
+                             const BuildOptions& opt) {
+  require(!specs.empty(), clips_dir, "no clips to build from");
   // Files outside the clips folder are allowed (a manifest may point into a shared corpus) but never
   // silently: they are listed in the report, or refused with clips_root_only.
   const std::vector<std::string> outside = paths_outside(specs, clips_dir);
@@ -240,12 +245,6 @@ nlohmann::json build_dataset(const std::string& clips_dir, const std::string& ou
             std::to_string(outside.size()) + " manifest path(s) lead outside the clips folder (--clips-root-only): " + list);
     if (opt.progress) std::fprintf(stderr, "build: note: %zu manifest path(s) outside %s: %s\n", outside.size(), clips_dir.c_str(), list.c_str());
   }
-  return build_dataset(specs, clips_dir, out_dir, opt);
-}
-
-nlohmann::json build_dataset(const std::vector<ClipSpec>& specs, const std::string& clips_dir, const std::string& out_dir,
-                             const BuildOptions& opt) {
-  require(!specs.empty(), clips_dir, "no clips to build from");
   const WindowGeometry& g = opt.geometry;
   require(opt.normalize_with == "skeleton" || opt.normalize_with == "dataset", "--normalize-with",
           "must be 'skeleton' or 'dataset'");
