@@ -49,7 +49,7 @@ Motion load_any_motion(const std::string& path, const MotionConvertOptions& opt,
     require(skeleton_by_name(opt.skeleton).name == m.skeleton->name, path,
             "holds a " + m.skeleton->name + " motion, not " + opt.skeleton);
   if (detail)
-    *detail = std::string(e == ".json" ? "ha2g gestures.json" : ".npy") + ", " + m.skeleton->name + ", " +
+    *detail = std::string(e == ".json" ? "gestures.json (ha2g)" : ".npy") + ", " + m.skeleton->name + ", " +
               std::to_string(m.n_frames()) + " frames at " + std::to_string(m.fps).substr(0, 5) + " fps";
   return m;
 }
