@@ -277,7 +277,9 @@ void expect_no_corrupt_file(const std::string& out, const std::string& when) {
 TEST_F(HostileData, TrainingSurvivesKillNineAtRandomMoments) {
   const std::string out = root + "/killed";
   fs::remove_all(out);
-  const int64_t epochs = 8;
+  // Enough epochs that ten kills cannot reach the end (a kill loses at most the epoch in progress; on a quiet
+  // machine a run can save several epochs before its kill).
+  const int64_t epochs = 16;
   const std::vector<std::string> base{"train", "--config", test::source_dir() + "/configs/tiny.yml", "--set", "batch_size=2",
                                       "--data", dataset, "--out", out, "--epochs", std::to_string(epochs),
                                       "--limit-train", "2", "--limit-val", "2", "--workers", "0", "--seed", "1",
