@@ -13,6 +13,7 @@ ha2g_add_lib(ha2g_model SOURCES
   ha2g_model.cpp
   forward.cpp
   weights.cpp
+  batch_norm.cpp
   DEPS ha2g_skeleton ha2g_common yaml-cpp)
 
 # The fast GRU kernels: one source (gru_kernels_impl.h) built per instruction set, chosen at run time

@@ -1,5 +1,6 @@
 // Audio encoder (ResNetSE34 + hierarchical heads + style coordinator) and the identity-encoder variant.
 #include "model/audio_encoder.h"
+#include "model/batch_norm.h"
 
 #include "common/error.h"
 #include "model/layers.h"
@@ -43,13 +44,13 @@ SEBasicBlockImpl::SEBasicBlockImpl(int64_t inplanes, int64_t planes, int64_t str
                                                     nn::Linear(planes / reduction, planes), nn::Sigmoid()));
   if (with_downsample)
     downsample = register_module("downsample",
-                                 nn::Sequential(conv2d(inplanes, planes, 1, stride, 0, false), nn::BatchNorm2d(planes)));
+                                 nn::Sequential(conv2d(inplanes, planes, 1, stride, 0, false), BatchNorm2d(planes)));
 }
 
 torch::Tensor SEBasicBlockImpl::forward(const torch::Tensor& x) {
   // Published order: conv → ReLU → BN (not BN → ReLU).
-  auto out = bn1(torch::relu(conv1(x)));
-  out = bn2(conv2(out));
+  auto out = batch_norm(*bn1, torch::relu(conv1(x)));
+  out = batch_norm(*bn2, conv2(out));
   auto w = se_fc->forward(out.mean({2, 3}));
   out = out * w.unsqueeze(2).unsqueeze(3);
   auto res = downsample ? downsample->forward(x) : x;
@@ -101,16 +102,16 @@ ResNetSEImpl::ResNetSEImpl(const AudioEncoderOptions& o) : options(o) {
 
 AudioFeatures ResNetSEImpl::heads(const torch::Tensor& x) {
   AudioFeatures f;
-  auto y = bn1(torch::relu(conv1(x)));
+  auto y = batch_norm(*bn1, torch::relu(conv1(x)));
   y = layer1->forward(y);
   auto feat1 = layer2->forward(y);
   auto feat2 = layer3->forward(feat1);
   auto feat3 = layer4->forward(feat2);
   f.layer3 = feat2;
   f.layer4 = feat3;
-  f.low = head_fc(bn_low(torch::relu(conv_low(feat1))), fc_low);
-  f.mid = head_fc(bn_mid(torch::relu(conv_mid(torch::pixel_shuffle(feat2, 2)))), fc_mid);
-  f.high = head_fc(bn_high(torch::relu(conv_high(torch::pixel_shuffle(feat3, 4)))), fc_high);
+  f.low = head_fc(batch_norm(*bn_low, torch::relu(conv_low(feat1))), fc_low);
+  f.mid = head_fc(batch_norm(*bn_mid, torch::relu(conv_mid(torch::pixel_shuffle(feat2, 2)))), fc_mid);
+  f.high = head_fc(batch_norm(*bn_high, torch::relu(conv_high(torch::pixel_shuffle(feat3, 4)))), fc_high);
   return f;
 }
 
@@ -201,11 +202,11 @@ struct BasicBlockImpl : nn::Module {
     conv2 = register_module("conv2", conv2d(planes, planes, 3, 1, 1, false));
     bn2 = register_module("bn2", nn::BatchNorm2d(planes));
     if (stride != 1 || in != planes)
-      downsample = register_module("downsample", nn::Sequential(conv2d(in, planes, 1, stride, 0, false), nn::BatchNorm2d(planes)));
+      downsample = register_module("downsample", nn::Sequential(conv2d(in, planes, 1, stride, 0, false), BatchNorm2d(planes)));
   }
   torch::Tensor forward(const torch::Tensor& x) {
-    auto out = torch::relu(bn1(conv1(x)));
-    out = bn2(conv2(out));
+    auto out = torch::relu(batch_norm(*bn1, conv1(x)));
+    out = batch_norm(*bn2, conv2(out));
     return torch::relu(out + (downsample ? downsample->forward(x) : x));
   }
   nn::Conv2d conv1{nullptr}, conv2{nullptr};
@@ -221,7 +222,7 @@ IdentityEncoderImpl::IdentityEncoderImpl(const IdentityEncoderOptions& o) : opti
   require(o.image_size() >= 32 && o.image_size() <= 512, "identity encoder", "image_size must be in [32, 512]");
   backbone = register_module("backbone", nn::Sequential());
   backbone->push_back(conv2d(3, 64, 7, 2, 3, false));
-  backbone->push_back(nn::BatchNorm2d(64));
+  backbone->push_back(BatchNorm2d(64));
   backbone->push_back(nn::ReLU());
   backbone->push_back(nn::MaxPool2d(nn::MaxPool2dOptions(3).stride(2).padding(1)));
   int64_t in = 64, s = conv_out(conv_out(o.image_size(), 7, 2, 3), 3, 2, 1);

@@ -1,5 +1,6 @@
 // Discriminator (published Hierarchical_ConvDiscriminator).
 #include "model/discriminator.h"
+#include "model/batch_norm.h"
 
 #include "common/error.h"
 #include "model/layers.h"
@@ -9,8 +10,8 @@ namespace nn = torch::nn;
 
 DiscriminatorImpl::DiscriminatorImpl(const DiscriminatorOptions& o) : options(o) {
   require(o.n_frames() > 6, "discriminator", "n_frames must be > 6");
-  pre_conv = register_module("pre_conv", nn::Sequential(conv1d(o.input_size(), 16, 3), nn::BatchNorm1d(16), lrelu(0.01),
-                                                        conv1d(16, 8, 3), nn::BatchNorm1d(8), lrelu(0.01),
+  pre_conv = register_module("pre_conv", nn::Sequential(conv1d(o.input_size(), 16, 3), BatchNorm1d(16), lrelu(0.01),
+                                                        conv1d(16, 8, 3), BatchNorm1d(8), lrelu(0.01),
                                                         conv1d(8, 8, 3)));
   gru = register_module("gru", nn::GRU(nn::GRUOptions(8, o.hidden_size())
                                            .num_layers(o.n_layers())

@@ -2,30 +2,31 @@
 #include "model/pose_conv.h"
 
 #include "common/error.h"
+#include "model/batch_norm.h"
 #include "model/layers.h"
 
 namespace ha2g {
 namespace nn = torch::nn;
 
 nn::Sequential pose_encoder_net(int64_t pose_dim) {
-  return nn::Sequential(Chain(conv1d(pose_dim, 32, 3), nn::BatchNorm1d(32), lrelu(0.2)),
-                        Chain(conv1d(32, 64, 3), nn::BatchNorm1d(64), lrelu(0.2)),
-                        Chain(conv1d(64, 64, 4, 2), nn::BatchNorm1d(64), lrelu(0.2)), conv1d(64, 32, 3));
+  return nn::Sequential(Chain(conv1d(pose_dim, 32, 3), BatchNorm1d(32), lrelu(0.2)),
+                        Chain(conv1d(32, 64, 3), BatchNorm1d(64), lrelu(0.2)),
+                        Chain(conv1d(64, 64, 4, 2), BatchNorm1d(64), lrelu(0.2)), conv1d(64, 32, 3));
 }
 
 nn::Sequential pose_encoder_out_net(int64_t out_size, double s) {
   // 34 → 32 → 30 → 14 → 12 frames × 32 channels = 384 (flattened channel-major).
-  return nn::Sequential(nn::Linear(384, 256), nn::BatchNorm1d(256), lrelu(s), nn::Linear(256, 128),
-                        nn::BatchNorm1d(128), lrelu(s), nn::Linear(128, out_size));
+  return nn::Sequential(nn::Linear(384, 256), BatchNorm1d(256), lrelu(s), nn::Linear(256, 128),
+                        BatchNorm1d(128), lrelu(s), nn::Linear(128, out_size));
 }
 
 nn::Sequential pose_decoder_pre_net(int64_t in_size, double s) {
-  return nn::Sequential(nn::Linear(in_size, 64), nn::BatchNorm1d(64), lrelu(s), nn::Linear(64, 136));
+  return nn::Sequential(nn::Linear(in_size, 64), BatchNorm1d(64), lrelu(s), nn::Linear(64, 136));
 }
 
 nn::Sequential pose_decoder_net(int64_t pose_dim) {
-  return nn::Sequential(nn::ConvTranspose1d(nn::ConvTranspose1dOptions(4, 32, 3)), nn::BatchNorm1d(32), lrelu(0.2),
-                        nn::ConvTranspose1d(nn::ConvTranspose1dOptions(32, 32, 3)), nn::BatchNorm1d(32), lrelu(0.2),
+  return nn::Sequential(nn::ConvTranspose1d(nn::ConvTranspose1dOptions(4, 32, 3)), BatchNorm1d(32), lrelu(0.2),
+                        nn::ConvTranspose1d(nn::ConvTranspose1dOptions(32, 32, 3)), BatchNorm1d(32), lrelu(0.2),
                         conv1d(32, 32, 3), conv1d(32, pose_dim, 3));
 }
 
