@@ -14,6 +14,8 @@ Loader::Loader(std::shared_ptr<const Dataset> dataset, LoaderOptions options)
   require(opt_.batch_size > 0, "loader", "batch size must be positive");
   require(opt_.workers >= 0 && opt_.workers <= 64, "loader", "workers must be in 0..64");
   require(opt_.prefetch >= 1, "loader", "prefetch must be at least 1");
+  require(opt_.world_size >= 1 && opt_.rank >= 0 && opt_.rank < opt_.world_size, "loader", "bad rank / world size");
+  require(opt_.world_size == 1 || opt_.drop_last, "loader", "a distributed sampler drops the last partial batch");
   n_ = ds_->size(split_);
   if (opt_.limit > 0) n_ = std::min(n_, opt_.limit);
 }
@@ -21,7 +23,8 @@ Loader::Loader(std::shared_ptr<const Dataset> dataset, LoaderOptions options)
 Loader::~Loader() { stop_workers(); }
 
 int64_t Loader::num_batches() const {
-  return opt_.drop_last ? n_ / opt_.batch_size : (n_ + opt_.batch_size - 1) / opt_.batch_size;
+  const int64_t global = opt_.batch_size * opt_.world_size;
+  return opt_.drop_last ? n_ / global : (n_ + global - 1) / global;
 }
 
 void Loader::stop_workers() {
@@ -34,7 +37,7 @@ void Loader::stop_workers() {
   threads_.clear();
 }
 
-void Loader::start_epoch(int64_t epoch) {
+void Loader::start_epoch(int64_t epoch, int64_t first_batch) {
   stop_workers();
   order_.resize(size_t(n_));
   for (int64_t i = 0; i < n_; ++i) order_[size_t(i)] = i;
@@ -51,19 +54,21 @@ void Loader::start_epoch(int64_t epoch) {
   ready_.clear();
   error_ = nullptr;
   error_batch_ = -1;
-  next_claim_ = next_out_ = 0;
   total_ = num_batches();
+  require(first_batch >= 0 && first_batch <= total_, "loader", "resume position past the end of the epoch");
+  next_claim_ = next_out_ = first_batch;
   stopping_ = false;
   started_ = true;
   for (int w = 0; w < opt_.workers; ++w) threads_.emplace_back([this] { worker_loop(); });
 }
 
 Batch Loader::make_batch(int64_t b) const {
-  const int64_t lo = b * opt_.batch_size, hi = std::min(n_, lo + opt_.batch_size);
+  const int64_t W = opt_.world_size, lo = b * opt_.batch_size * W,
+                hi = std::min(n_, lo + opt_.batch_size * W);
   std::vector<Sample> samples;
   std::vector<int64_t> index;
-  samples.reserve(size_t(hi - lo));
-  for (int64_t i = lo; i < hi; ++i) {
+  samples.reserve(size_t(opt_.batch_size));
+  for (int64_t i = lo + opt_.rank; i < hi; i += W) {
     index.push_back(order_[size_t(i)]);
     samples.push_back(ds_->sample(split_, order_[size_t(i)], opt_.vocab.get()));
   }

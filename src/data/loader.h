@@ -45,6 +45,10 @@ struct LoaderOptions {
   std::shared_ptr<const Vocab> vocab;
   // Restrict to the first `limit` records of the split (0 = all); handy for quick runs and tests.
   int64_t limit = 0;
+  // Distributed sampler: this process's share of every global batch of batch_size · world_size records
+  // (positions rank, rank + world_size, ... of it), so the ranks together see the whole shuffled epoch in
+  // the order one process with batch batch_size · world_size sees it. world_size > 1 needs drop_last.
+  int rank = 0, world_size = 1;
 };
 
 // Usage:
@@ -59,8 +63,9 @@ class Loader {
   Loader& operator=(const Loader&) = delete;
 
   // Starts (or restarts) an epoch: computes its order and launches the workers. Called implicitly with
-  // epoch 0 by the first next() when never called.
-  void start_epoch(int64_t epoch);
+  // epoch 0 by the first next() when never called. `first_batch` > 0 resumes the epoch after that many
+  // batches (the sampler position of a training state saved mid-epoch).
+  void start_epoch(int64_t epoch, int64_t first_batch = 0);
   // The next batch of the current epoch, or nullopt at its end. Errors from workers (a corrupt record)
   // are rethrown here as ha2g::Error.
   std::optional<Batch> next();
