@@ -148,25 +148,30 @@ void require_same_architecture(const ModelConfig& model_cfg, const ModelConfig& 
 }
 
 namespace {
-// The protocol's speakers: `speaker` for every window when ≥ 0, else uniform over 1..n_spk−1 from `gen`.
-torch::Tensor eval_speakers(const ModelConfig& cfg, int64_t B, int64_t speaker, torch::Generator& gen) {
+// The protocol's speakers: `speaker` for every window when ≥ 0, else uniform over 1..n_spk−1 from `gen`
+// (drawn for the global batch of `shards` processes, this one keeping its rows).
+torch::Tensor eval_speakers(const ModelConfig& cfg, int64_t B, int64_t speaker, torch::Generator& gen,
+                            int64_t shards = 1, int64_t shard = 0) {
   return speaker >= 0 ? torch::full({B}, speaker, torch::TensorOptions().dtype(torch::kInt64))
-                      : draw_eval_speakers(cfg, B, gen);
+                      : shard_rows(draw_eval_speakers(cfg, B * shards, gen), shards, shard);
 }
 }  // namespace
 
 WindowOutput generate_eval_batch(HA2GModel& model, const data::Batch& b, torch::Generator& gen,
-                                 const ModelQuirks& quirks, int64_t speaker, torch::Device device) {
+                                 const ModelQuirks& quirks, int64_t speaker, torch::Device device, int64_t shards,
+                                 int64_t shard) {
   const ModelConfig& cfg = model->config();
   const int64_t B = b.size();
   WindowInputs in;
   in.spec = b.mel.to(device);
   in.text = b.words.to(device);
   in.seed = b.poses.to(device);
-  in.vid = eval_speakers(cfg, B, speaker, gen).to(device);
+  in.vid = eval_speakers(cfg, B, speaker, gen, shards, shard).to(device);
   WindowPolicy policy;
   policy.generator = &gen;
   policy.quirks = &quirks;
+  policy.draw_stride = shards;
+  policy.draw_offset = shard;
   return forward_window(model, in, policy);
 }
 

@@ -72,9 +72,12 @@ struct EvalReport {
 // The published evaluation protocol's generation of one batch of dataset windows (DESIGN §14): the
 // ground-truth seed poses, one speaker per window uniform over 1..n_spk−1 (or `speaker` when ≥ 0), ε by
 // quirks.eps_in_eval, all drawn from `gen` in that order. The caller puts the model in eval mode; used by
-// `ha2g evaluate` and by the trainer's validation alike.
+// `ha2g evaluate` and by the trainer's validation alike. Data-parallel validation passes shards > 1: the
+// draws are made for the global batch (shards × B) and this process keeps rows shard, shard + shards, …
+// (WindowPolicy::draw_stride), so N ranks draw what one process with the global batch draws.
 WindowOutput generate_eval_batch(HA2GModel& model, const data::Batch& batch, torch::Generator& gen,
-                                 const ModelQuirks& quirks, int64_t speaker = -1, torch::Device device = torch::kCPU);
+                                 const ModelQuirks& quirks, int64_t speaker = -1, torch::Device device = torch::kCPU,
+                                 int64_t shards = 1, int64_t shard = 0);
 
 // A dataset batch as the baselines' inputs, on `device`.
 BaselineInputs baseline_inputs(const data::Batch& batch, torch::Device device);

@@ -25,6 +25,8 @@ WindowOutput forward_window(HA2GModel& model, const WindowInputs& in, const Wind
           "expected (B, >= n_pre_poses, pose_dim), got " +
               (in.seed.defined() ? shape_str(in.seed.sizes().vec()) : std::string("nothing")));
   const int64_t B = in.seed.size(0);
+  require(policy.draw_stride >= 1 && policy.draw_offset >= 0 && policy.draw_offset < policy.draw_stride, "window policy",
+          "draw_offset must be in [0, draw_stride)");
   require(in.eps.empty() || int(in.eps.size()) == L, "eps",
           "expected none or one epsilon per level (" + std::to_string(L) + "), got " + std::to_string(in.eps.size()));
 
@@ -40,7 +42,10 @@ WindowOutput forward_window(HA2GModel& model, const WindowInputs& in, const Wind
       torch::Tensor e = in.eps.empty() ? torch::Tensor() : in.eps[size_t(k)];
       if (!e.defined()) {
         if (!draw) e = torch::zeros({B, cfg.z_size}, in.seed.options());
-        else if (policy.generator) e = torch::randn({B, cfg.z_size}, *policy.generator, torch::kFloat32).to(dev);
+        else if (policy.generator)
+          e = shard_rows(torch::randn({B * policy.draw_stride, cfg.z_size}, *policy.generator, torch::kFloat32),
+                         policy.draw_stride, policy.draw_offset)
+                  .to(dev);
         else e = torch::randn({B, cfg.z_size}, in.seed.options());
       }
       r.eps.push_back(e.to(in.seed.options()));
@@ -61,6 +66,11 @@ torch::Tensor draw_eval_speakers(const ModelConfig& cfg, int64_t batch, torch::G
   const auto i64 = torch::TensorOptions().dtype(torch::kInt64);
   if (cfg.n_speakers > 1) return torch::randint(1, cfg.n_speakers, {batch}, gen, i64);
   return torch::zeros({batch}, i64);
+}
+
+torch::Tensor shard_rows(const torch::Tensor& global, int64_t stride, int64_t offset) {
+  if (stride == 1) return global;
+  return global.slice(0, offset, global.size(0), stride);
 }
 
 }  // namespace ha2g

@@ -44,6 +44,10 @@ struct WindowPolicy {
   // the model's device, so a seed gives the same numbers on every device; null = torch's default
   // generator of the device (training).
   torch::Generator* generator = nullptr;
+  // Data-parallel shards: each ε is drawn for the whole global batch (B·draw_stride rows) and this process
+  // keeps rows draw_offset, draw_offset + draw_stride, … (its rows of the distributed sampler), so the ranks
+  // together use exactly what one process with the global batch draws. Only with `generator`.
+  int64_t draw_stride = 1, draw_offset = 0;
   const ModelQuirks* quirks = nullptr;  // null = the model config's quirks
 };
 
@@ -65,5 +69,8 @@ WindowOutput forward_window(HA2GModel& model, const WindowInputs& in, const Wind
 // The published evaluation protocol's speaker draw (DESIGN §14): one id per sample, uniform over
 // 1..n_speakers−1 (row 0 is unused); zeros when the vocabulary has no real speaker.
 torch::Tensor draw_eval_speakers(const ModelConfig& cfg, int64_t batch, torch::Generator& gen);
+
+// Rows offset, offset + stride, … of a (stride·b, …) draw: one process's share of a global batch.
+torch::Tensor shard_rows(const torch::Tensor& global, int64_t stride, int64_t offset);
 
 }  // namespace ha2g

@@ -54,6 +54,11 @@ void save_train_state(const std::string& path, torch::nn::Module& model, const s
     std::lock_guard<std::mutex> lock(gen.mutex());
     t["rng.cpu"] = gen.get_state().clone();
   }
+  for (const auto& p : model.parameters()) {
+    if (p.is_cuda()) t["rng.cuda"] = at::globalContext().defaultGenerator(p.device()).get_state().clone();
+    break;
+  }
+  for (const auto& [k, v] : st.tensors) t["state." + k] = v.detach().to(torch::kCPU).contiguous();
   std::map<std::string, std::string> meta;
   meta["format"] = kTrainStateFormat;
   meta["version"] = std::to_string(kTrainStateVersion);
@@ -62,6 +67,9 @@ void save_train_state(const std::string& path, torch::nn::Module& model, const s
                       {"best_metric", st.best_metric},
                       {"best_epoch", st.best_epoch},
                       {"best_metric_name", st.best_metric_name},
+                      {"next_batch", st.next_batch},
+                      {"next_window", st.next_window},
+                      {"global_step", st.global_step},
                       {"optimizers", opt_meta},
                       {"extra", st.extra}};
   meta["state"] = s.dump();
@@ -88,10 +96,16 @@ TrainState load_train_state(const std::string& path, torch::nn::Module& model, c
     st.best_epoch = s.at("best_epoch").get<int64_t>();
     st.best_metric_name = s.value("best_metric_name", std::string("val_loss"));
     st.extra = s.value("extra", nlohmann::json::object());
+    st.next_batch = s.value("next_batch", int64_t(0));
+    st.next_window = s.value("next_window", int64_t(0));
+    st.global_step = s.value("global_step", int64_t(0));
   } catch (const std::exception& e) {
     fail(path, std::string("bad state metadata: ") + e.what());
   }
-  require(st.next_epoch >= 0, path, "negative epoch in the training state");
+  require(st.next_epoch >= 0 && st.next_batch >= 0 && st.next_window >= 0 && st.global_step >= 0, path,
+          "negative epoch or position in the training state");
+  for (const auto& [k, v] : f.tensors)
+    if (k.rfind("state.", 0) == 0) st.tensors[k.substr(6)] = v;
 
   StateDict sd;
   for (const auto& [k, v] : f.tensors)
@@ -150,6 +164,14 @@ TrainState load_train_state(const std::string& path, torch::nn::Module& model, c
       gen.set_state(f.at("rng.cpu"));
     } catch (const std::exception& e) {
       fail(path, "bad random generator state");
+    }
+  }
+  if (restore_rng && f.has("rng.cuda") && dev.is_cuda()) {
+    try {
+      at::Generator g = at::globalContext().defaultGenerator(dev);  // a handle to the device's generator
+      g.set_state(f.at("rng.cuda"));
+    } catch (const std::exception& e) {
+      fail(path, "bad CUDA random generator state");
     }
   }
   return st;

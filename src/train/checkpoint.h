@@ -27,10 +27,15 @@ struct TrainState {
   int64_t best_epoch = -1;
   std::string best_metric_name = "val_loss";
   nlohmann::json extra = nlohmann::json::object();  // free-form (config, dataset, command line ...)
+  // Position inside next_epoch for a state saved mid-epoch (0 = at its start): iterations done, and the
+  // same counted in training windows (so a resume with another number of processes finds its place).
+  int64_t next_batch = 0, next_window = 0;
+  int64_t global_step = 0;                          // iterations done over the whole run
+  std::map<std::string, torch::Tensor> tensors;     // further state, saved as "state.<name>" (per-rank RNGs ...)
 };
 
 // Writes model tensors ("model.<name>"), optimizer state ("opt.<opt>.<param>.exp_avg|exp_avg_sq" plus
-// step counts and lr in metadata), the CPU generator state ("rng.cpu") and `state`.
+// step counts and lr in metadata), the CPU generator state ("rng.cpu"; "rng.cuda" too for a model on CUDA) and `state`.
 void save_train_state(const std::string& path, torch::nn::Module& model, const std::vector<NamedOptimizer>& opts,
                       const TrainState& state);
 

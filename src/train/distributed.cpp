@@ -431,11 +431,6 @@ void check_same_on_all_ranks(Group& group, const std::vector<std::pair<std::stri
       }
 }
 
-torch::Tensor rank_rows(const torch::Tensor& global, int rank, int world_size) {
-  if (world_size == 1) return global;
-  return global.slice(0, rank, global.size(0), world_size);
-}
-
 torch::Tensor interleave_ranks(const torch::Tensor& gathered) {
   // (W, b, ...) → (b, W, ...) → (b·W, ...): position j·W + r holds rank r's j-th row.
   auto t = gathered.transpose(0, 1).contiguous();

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "model/forward.h"
+
 namespace c10d {
 class ProcessGroup;
 class Store;
@@ -127,7 +129,9 @@ void check_same_on_all_ranks(Group& group, const std::vector<std::pair<std::stri
 
 // The rank's rows of a tensor drawn for the global batch: rows rank, rank + W, rank + 2W ... (the
 // distributed sampler deals global-batch positions j·W + rank to rank `rank`, data/loader.h).
-torch::Tensor rank_rows(const torch::Tensor& global, int rank, int world_size);
+inline torch::Tensor rank_rows(const torch::Tensor& global, int rank, int world_size) {
+  return shard_rows(global, world_size, rank);
+}
 // The inverse: all ranks' (b, ...) tensors → the global batch (W·b, ...) in position order.
 torch::Tensor interleave_ranks(const torch::Tensor& gathered /* (W, b, ...) */);
 

@@ -60,6 +60,8 @@ void check_inputs(const ModelConfig& cfg, const StepInputs& in) {
   require(in.vid.defined() && in.vid.dim() == 1 && in.vid.size(0) == b, "train_step", "speaker ids must be (B,)");
   if (in.randperm.defined())
     require(in.randperm.dim() == 1 && in.randperm.size(0) == b, "train_step", "randperm must be (B,)");
+  if (in.rand_vids.defined())
+    require(in.rand_vids.dim() == 1 && in.rand_vids.size(0) == b, "train_step", "rand_vids must be (B,)");
 }
 
 // One cascade of the iteration on the shared audio side (the encoder ran once for all three).
@@ -104,7 +106,9 @@ StepResult train_step(HA2GModel& model, Optimizers& opt, const StepInputs& in, c
     auto dis_real = model->dis->forward(in.target);
     auto dis_fake = model->dis->forward(dc.final_out().detach());
     auto dis_error = discriminator_loss(dis_real, dis_fake);
+    if (so.before_backward) so.before_backward("dis");
     dis_error.backward();
+    if (so.after_backward) so.after_backward("dis");
     if (so.capture_d_grads)
       for (const auto& p : model->dis->named_parameters())
         if (p.value().grad().defined()) r.d_grads["dis." + p.key()] = p.value().grad().clone();
@@ -140,7 +144,9 @@ StepResult train_step(HA2GModel& model, Optimizers& opt, const StepInputs& in, c
   const bool z_branch = (cfg.z_type == ZType::kSpeaker || cfg.z_type == ZType::kRandom) && cfg.loss_reg_weight > 0.0;
   if (z_branch) {
     torch::Tensor rand_vids = in.vid;
-    if (cfg.z_type == ZType::kSpeaker) {
+    if (cfg.z_type == ZType::kSpeaker && in.rand_vids.defined()) {
+      rand_vids = in.rand_vids.to(in.vid.device(), torch::kInt64);
+    } else if (cfg.z_type == ZType::kSpeaker) {
       auto perm = in.randperm.defined() ? in.randperm.to(in.vid.device(), torch::kInt64)
                                         : torch::randperm(in.vid.size(0), torch::TensorOptions().dtype(torch::kInt64)).to(in.vid.device());
       rand_vids = in.vid.index_select(0, perm);
@@ -173,7 +179,9 @@ StepResult train_step(HA2GModel& model, Optimizers& opt, const StepInputs& in, c
   }
   require(torch::isfinite(loss).item<bool>(), "train_step",
           "the generator loss is not finite (diverged or bad input); lower the learning rate or check the data");
+  if (so.before_backward) so.before_backward("gen");
   loss.backward();
+  if (so.after_backward) so.after_backward("gen");
   for (auto& g : opt.gen) g->step();
   opt.audio->step();
   opt.text->step();

@@ -4,6 +4,7 @@
 #pragma once
 #include <torch/torch.h>
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -34,6 +35,8 @@ struct StepInputs {
   torch::Tensor ref_frames;                  // identity: frames only (may be undefined)
   std::vector<torch::Tensor> eps_dstep, eps_gstep, eps_rand;  // per level (B, z_size)
   torch::Tensor randperm;                    // (B,) permutation for the shuffled speakers
+  torch::Tensor rand_vids;                   // (B,) the shuffled speakers themselves (overrides randperm;
+                                             // data-parallel: a permutation of the global batch)
 };
 
 struct StepOptions {
@@ -43,6 +46,9 @@ struct StepOptions {
   // Skeleton for the physical loss (mean_dir_vec the data was normalized with, angle statistics);
   // nullptr = the config's skeleton tables (published constants).
   const Skeleton* skeleton = nullptr;
+  // Data-parallel hooks around each backward pass: phase "dis" (D step) or "gen" (G step), so the
+  // gradients of the optimizers about to step can be all-reduced (train/distributed.h GradReducer).
+  std::function<void(const char* phase)> before_backward, after_backward;
 };
 
 struct StepResult {

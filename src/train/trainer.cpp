@@ -27,6 +27,7 @@
 #include "skeleton/skeleton.h"
 #include "text/embeddings.h"
 #include "train/checkpoint.h"
+#include "train/distributed.h"
 #include "train/losses.h"
 #include "train/train_step.h"
 #include "train/train_baseline.h"
@@ -76,9 +77,10 @@ using ValFn = std::function<ValOutput(const data::Batch&, at::Generator&)>;
 // Published evaluate_testset: each network's evaluation call on the validation windows (`gen_fn`), L1 over
 // all frames, the reconstruction sum where there is one, FGD of the autoencoder latents when `ae` is given.
 // Drawn from the validation stream of (seed, epoch), so validation is reproducible and leaves the training
-// random stream alone.
+// random stream alone. Data-parallel: each rank validates its shard (gen_fn makes the draws for the global
+// batch and keeps its rows, so they are one process's draws) and the sums are all-reduced.
 ValResult validate(torch::nn::Module& net, data::Loader& loader, uint64_t seed, int64_t epoch, torch::Device dev,
-                   MotionAE* ae, const ValFn& gen_fn) {
+                   MotionAE* ae, const ValFn& gen_fn, dist::DataParallel* dp) {
   net.eval();
   torch::NoGradGuard ng;
   at::Generator gen = at::make_generator<at::CPUGeneratorImpl>(derive_seed(seed, SeedStream::kValidation, uint64_t(epoch)));
@@ -97,6 +99,21 @@ ValResult validate(torch::nn::Module& net, data::Loader& loader, uint64_t seed, 
       gen_f.push_back((*ae)->encode(w.out).to(torch::kCPU));
     }
     v.n += bs;
+  }
+  if (dp) {
+    auto s = dp->sum({l1, huber, double(v.n)});
+    l1 = s[0];
+    huber = s[1];
+    v.n = int64_t(s[2]);
+    if (ae && !real_f.empty()) {
+      // (W, n, d) → (W·n, d): every rank's latents (all ranks ran the same number of batches).
+      auto all = [&](std::vector<torch::Tensor>& f) {
+        auto g = dp->group().all_gather(torch::cat(f));
+        f = {g.reshape({-1, g.size(2)})};
+      };
+      all(real_f);
+      all(gen_f);
+    }
   }
   if (v.n > 0) {
     v.l1 = l1 / double(v.n);
@@ -130,6 +147,55 @@ std::vector<NamedOptimizer> named_optimizers(HA2GModel& model, Optimizers& o) {
   return v;
 }
 
+// Data-parallel: the random draws train_step would make for the whole batch, made for the global batch
+// from the generator all ranks share, each rank keeping its rows (so N ranks × b draw what 1 × N·b draws).
+void draw_for_global_batch(StepInputs& in, const ModelConfig& cfg, int n_levels, int64_t epoch, dist::DataParallel& dp,
+                           torch::Device dev) {
+  if (cfg.z_type == ZType::kNone) return;
+  const int rank = dp.rank(), world = dp.world_size();
+  const int64_t global = in.target.size(0) * world;
+  auto& gen = dp.shared_generator();
+  auto eps = [&] {
+    std::vector<torch::Tensor> v;
+    for (int k = 0; k < n_levels; ++k)
+      v.push_back(dist::rank_rows(torch::randn({global, cfg.z_size}, gen), rank, world).to(dev));
+    return v;
+  };
+  if (epoch > cfg.loss_warmup && cfg.loss_gan_weight > 0.0) in.eps_dstep = eps();
+  in.eps_gstep = eps();
+  if ((cfg.z_type == ZType::kSpeaker || cfg.z_type == ZType::kRandom) && cfg.loss_reg_weight > 0.0) {
+    if (cfg.z_type == ZType::kSpeaker) {
+      auto perm = torch::randperm(global, gen, torch::TensorOptions().dtype(torch::kInt64));
+      auto all_vids = dist::interleave_ranks(dp.group().all_gather(in.vid.to(torch::kCPU)));
+      in.rand_vids = dist::rank_rows(all_vids.index_select(0, perm), rank, world).to(dev);
+    }
+    in.eps_rand = eps();
+  }
+}
+
+std::vector<torch::Tensor> optimizer_params(std::initializer_list<torch::optim::Optimizer*> opts) {
+  std::vector<torch::Tensor> v;
+  for (auto* o : opts)
+    for (auto& g : o->param_groups())
+      for (auto& p : g.params()) v.push_back(p);
+  return v;
+}
+
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += x + "\n";
+  return s;
+}
+
+// What every rank must agree on before training together (train/distributed.h check_same_on_all_ranks).
+uint64_t dataset_fingerprint(const data::Dataset& ds) {
+  const auto& m = ds.meta();
+  std::string s = std::to_string(ds.size("train")) + "/" + std::to_string(ds.size("val")) + "/" +
+                  std::to_string(ds.size("test")) + "\n" + join(m.words.words()) + join(m.speakers.words());
+  for (double x : m.norm_mean_dir_vec) s += fmt(x, 17) + ",";
+  return dist::fingerprint(s);
+}
+
 }  // namespace
 
 std::string TrainSummary::line() const {
@@ -153,19 +219,48 @@ struct LoopNet {
 };
 
 // The published train_epochs schedule around any network: validate, keep best and periodic checkpoints,
-// train one epoch, save the resume state; metrics.jsonl.
+// train one epoch, save the resume state; metrics.jsonl. Data-parallel when `dp` is given: sharded epochs
+// and validation, sums over the ranks, rank 0 alone writes (the caller passes `o` quiet for the others).
 TrainSummary run_loop(const TrainOptions& o, const std::shared_ptr<const data::Dataset>& ds, const ModelConfig& cfg,
                       const Skeleton& sk, uint64_t seed, torch::Device dev, const RunPaths& paths, LoopNet& net,
-                      Clock::time_point t_start) {
+                      dist::DataParallel* dp, Clock::time_point t_start) {
   const std::string &last_path = paths.last, &best_path = paths.best, &metrics_path = paths.metrics;
+  const int rank = dp ? dp->rank() : 0, world = dp ? dp->world_size() : 1;
+  const bool writer = rank == 0;
   std::error_code ec;
   TrainState st;
   st.best_metric_name = o.ae_path.empty() ? "val_loss" : "fgd";
+  const int64_t global_batch = cfg.batch_size * world;
   if (o.resume) {
     st = load_train_state(last_path, *net.module, net.named);
     net.module->train();
+    if (dp && !dp->restore_rng_states(st.tensors, dev, seed, st.next_epoch) && !o.quiet)
+      std::fprintf(stderr, "train: warning: the state was saved by another number of processes; the per-process "
+                           "random streams (dropout) start afresh, the rest continues exactly\n");
+    // The position inside the epoch is kept in windows: with another global batch, whole new batches.
+    if (st.next_window > 0) st.next_batch = st.next_window / global_batch;
     if (!o.quiet)
-      std::fprintf(stderr, "train: resuming %s at epoch %lld\n", o.out_dir.c_str(), (long long)st.next_epoch);
+      std::fprintf(stderr, "train: resuming %s at epoch %lld%s\n", o.out_dir.c_str(), (long long)st.next_epoch,
+                   st.next_batch > 0 ? (", iteration " + std::to_string(st.next_batch)).c_str() : "");
+  }
+  if (dp) {
+    const nlohmann::json opts = {{"seed", seed}, {"epochs", cfg.epochs}, {"limit_train", o.limit_train},
+                                 {"limit_val", o.limit_val}, {"save_every", o.save_every},
+                                 {"sync_bn", o.dist.sync_bn}, {"resume", o.resume}, {"ae", !o.ae_path.empty()},
+                                 {"device", dev.type() == torch::kCUDA ? "cuda" : "cpu"}};
+    std::vector<std::pair<std::string, uint64_t>> items = {
+        {"config", dist::fingerprint(config_to_json(cfg).dump())},
+        {"dataset", dataset_fingerprint(*ds)},
+        {"options", dist::fingerprint(opts.dump())}};
+    if (o.resume)
+      items.push_back({"resume state", dist::fingerprint(std::to_string(st.next_epoch) + "/" + std::to_string(st.global_step))});
+    dist::check_same_on_all_ranks(dp->group(), items);
+    // After the check: a rank with another config would have other parameter shapes.
+    if (!o.resume) dp->broadcast_module(*net.module);
+    if (!o.quiet)
+      std::fprintf(stderr, "train: %d processes (%s, %s), batch %lld per process = %lld per iteration%s\n", world,
+                   dp->group().backend().c_str(), dp->env().source.c_str(), (long long)cfg.batch_size,
+                   (long long)global_batch, o.dist.sync_bn ? ", BatchNorm statistics over all processes" : "");
   }
 
   MotionAE ae{nullptr};
@@ -175,9 +270,9 @@ TrainSummary run_loop(const TrainOptions& o, const std::shared_ptr<const data::D
     require(ae->options.pose_dim() == config_pose_dim(cfg), o.ae_path, "autoencoder pose_dim differs from the model's");
   }
 
-  Loaders loaders = make_loaders(ds, cfg, o, seed);
+  Loaders loaders = make_loaders(ds, cfg, o, seed, rank, world);
   data::Loader &train_loader = *loaders.train, &val_loader = *loaders.val;
-  start_metrics(o, paths, st.next_epoch, cfg);
+  if (writer) start_metrics(o, paths, st.next_epoch, cfg);
 
   ModelFileInfo info;
   info.words = ds->meta().words.words();
@@ -186,13 +281,18 @@ TrainSummary run_loop(const TrainOptions& o, const std::shared_ptr<const data::D
   info.mean_pose = ds->meta().norm_mean_pose;
   info.hint = "trained with ha2g train on " + o.data_dir;
   auto save_model = [&](const std::string& path, int64_t epoch, const ValResult& v) {
+    if (!writer) return;
     ModelFileInfo i = info;
     i.training = {{"epoch", epoch}, {"val_loss", num(v.l1)}, {"val_fgd", num(v.fgd)}, {"dataset", o.data_dir},
                   {"seed", seed}, {"config_source", o.config_source}};
+    // Only a data-parallel run records its process count: one process's model files stay as they were.
+    if (dp) i.training["processes"] = world;
     net.save(path, i);
   };
 
   TrainSummary sum;
+  sum.rank = rank;
+  sum.world_size = world;
   sum.first_epoch = st.next_epoch;
   sum.best_metric_name = st.best_metric_name;
   sum.last_path = last_path;
@@ -206,53 +306,118 @@ TrainSummary run_loop(const TrainOptions& o, const std::shared_ptr<const data::D
     }
     return false;
   };
+  // Resume state: model, optimizers, position, every RNG (each rank's, gathered: a collective), rank 0 writes.
+  auto save_state = [&](TrainState s) {
+    s.extra["config"] = config_to_json(cfg);
+    s.extra["dataset"] = o.data_dir;
+    s.extra["seed"] = seed;
+    if (dp) s.extra["processes"] = world;
+    s.next_window = s.next_batch * global_batch;
+    if (dp) s.tensors = dp->gather_rng_states(dev);
+    if (writer) save_train_state(last_path, *net.module, net.named, s);
+  };
+  auto sum_over_ranks = [&](std::map<std::string, double>& sums, double& total) {
+    if (!dp) return;
+    std::vector<double> v{total};
+    for (const auto& [k, x] : sums) v.push_back(x);
+    v = dp->sum(v);
+    total = v[0];
+    size_t i = 1;
+    for (auto& [k, x] : sums) x = v[i++];
+  };
 
   bool first = true;
+  const int64_t resume_batch = st.next_batch;
   for (int64_t epoch = st.next_epoch; epoch < cfg.epochs; ++epoch) {
     const auto t_epoch = Clock::now();
-    ValResult v = validate(*net.module, val_loader, seed, epoch, dev, ae ? &ae : nullptr, net.validate);
-    if (first) sum.first_val_loss = v.l1;
-    first = false;
-    bool best = consider_best(v, epoch);
-    if (cfg.checkpoint_every > 0 && epoch > 0 && epoch % cfg.checkpoint_every == 0) {
-      char name[64];
-      std::snprintf(name, sizeof name, "checkpoint_%03lld.safetensors", (long long)epoch);
-      save_model((fs::path(o.out_dir) / name).string(), epoch, v);
-    }
-
-    net.module->train();
-    train_loader.start_epoch(epoch);
-    Progress bar("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.epochs), train_loader.num_batches(),
-                 o.progress);
+    // A state saved mid-epoch: validation and checkpoints of this epoch were done before it was saved.
+    const int64_t first_batch = (epoch == sum.first_epoch) ? resume_batch : 0;
     std::map<std::string, double> sums;
     double total = 0;
     int64_t iters = 0;
-    while (auto b = train_loader.next()) {
+    ValResult v;
+    bool best = false;
+    if (first_batch > 0) {
+      const auto& p = st.extra.at("epoch_progress");
+      v.l1 = p.at("val_loss").is_null() ? NAN : p.at("val_loss").get<double>();
+      v.huber = p.at("val_huber").is_null() ? NAN : p.at("val_huber").get<double>();
+      v.fgd = p.value("val_fgd", -1.0);
+      best = p.value("best", false);
+      iters = p.at("iterations").get<int64_t>();
+      if (writer) {
+        // The epoch's sums so far are over all ranks: rank 0 carries them, the others add theirs.
+        total = p.at("total").get<double>();
+        for (const auto& [k, x] : p.at("sums").items()) sums[k] = x.get<double>();
+      } else {
+        for (const auto& [k, x] : p.at("sums").items()) sums[k] = 0;
+      }
+    } else {
+      v = validate(*net.module, val_loader, seed, epoch, dev, ae ? &ae : nullptr, net.validate, dp);
+      best = consider_best(v, epoch);
+      if (cfg.checkpoint_every > 0 && epoch > 0 && epoch % cfg.checkpoint_every == 0) {
+        char name[64];
+        std::snprintf(name, sizeof name, "checkpoint_%03lld.safetensors", (long long)epoch);
+        save_model((fs::path(o.out_dir) / name).string(), epoch, v);
+      }
+    }
+    if (first) sum.first_val_loss = v.l1;
+    first = false;
+
+    net.module->train();
+    train_loader.start_epoch(epoch, first_batch);
+    Progress bar("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.epochs), train_loader.num_batches(),
+                 o.progress);
+    if (first_batch > 0) bar.step(first_batch);
+    const auto t_train = Clock::now();
+    int64_t run_here = 0;
+    for (int64_t b_idx = first_batch; auto b = train_loader.next(); ++b_idx) {
       auto [ret, t] = net.step(*b, epoch);
       for (const auto& [k, x] : ret) sums[k] += x;
       total += t;
       ++iters;
+      ++run_here;
+      ++st.global_step;
       bar.step(1, running_text(sums, iters, total));
+      if (o.save_every > 0 && st.global_step % o.save_every == 0 && b_idx + 1 < train_loader.num_batches()) {
+        TrainState s = st;
+        s.next_epoch = epoch;
+        s.next_batch = b_idx + 1;
+        auto gs = sums;
+        double gt = total;
+        sum_over_ranks(gs, gt);
+        nlohmann::json js = nlohmann::json::object();
+        for (const auto& [k, x] : gs) js[k] = x;
+        s.extra["epoch_progress"] = {{"val_loss", num(v.l1)}, {"val_huber", num(v.huber)}, {"val_fgd", v.fgd},
+                                     {"best", best},         {"iterations", iters},       {"total", gt},
+                                     {"sums", js}};
+        save_state(s);
+      }
     }
+    const double train_seconds = seconds_since(t_train);
     bar.finish(running_text(sums, iters, total));
+    sum_over_ranks(sums, total);
 
     EpochMetrics m;
     m.epoch = epoch;
-    m.train_loss = iters ? total / double(iters) : NAN;
+    const double n_terms = double(std::max<int64_t>(1, iters)) * double(world);
+    m.train_loss = iters ? total / n_terms : NAN;
     m.val_loss = v.l1;
     m.val_huber = v.huber;
     m.val_fgd = v.fgd;
-    for (const auto& [k, x] : sums) m.terms[k] = x / double(std::max<int64_t>(1, iters));
+    for (const auto& [k, x] : sums) m.terms[k] = x / n_terms;
     m.seconds = seconds_since(t_epoch);
+    const double samples_per_s = train_seconds > 0 ? double(run_here * global_batch) / train_seconds : 0;
     nlohmann::json j = {{"epoch", epoch},         {"train_loss", num(m.train_loss)}, {"val_loss", num(m.val_loss)},
                         {"val_huber", num(m.val_huber)}, {"iterations", iters},        {"seconds", m.seconds},
-                        {"best", best},           {"d_step", epoch > cfg.loss_warmup && cfg.loss_gan_weight > 0}};
+                        {"best", best},           {"d_step", epoch > cfg.loss_warmup && cfg.loss_gan_weight > 0},
+                        {"samples_per_s", samples_per_s}, {"processes", world}};
     if (m.val_fgd >= 0) j["val_fgd"] = num(m.val_fgd);
     for (const auto& [k, x] : m.terms) j["train_" + k] = num(x);
-    append_line(metrics_path, j);
+    if (writer) append_line(metrics_path, j);
     st.next_epoch = epoch + 1;
-    st.extra = {{"config", config_to_json(cfg)}, {"dataset", o.data_dir}, {"seed", seed}};
-    save_train_state(last_path, *net.module, net.named, st);
+    st.next_batch = 0;
+    st.extra = nlohmann::json::object();
+    save_state(st);
     sum.epochs.push_back(m);
     ++sum.epochs_run;
     sum.last_epoch = epoch;
@@ -260,7 +425,7 @@ TrainSummary run_loop(const TrainOptions& o, const std::shared_ptr<const data::D
   }
 
   // Ours: one more validation after the last epoch, so the final weights are measured (and can be best).
-  ValResult v = validate(*net.module, val_loader, seed, cfg.epochs, dev, ae ? &ae : nullptr, net.validate);
+  ValResult v = validate(*net.module, val_loader, seed, cfg.epochs, dev, ae ? &ae : nullptr, net.validate, dp);
   if (first) sum.first_val_loss = v.l1;
   consider_best(v, cfg.epochs);
   sum.final_val_loss = v.l1;
@@ -269,26 +434,41 @@ TrainSummary run_loop(const TrainOptions& o, const std::shared_ptr<const data::D
                        {"best_metric", num(st.best_metric)}, {"best_metric_name", st.best_metric_name},
                        {"best_epoch", st.best_epoch}};
   if (v.fgd >= 0) fj["val_fgd"] = num(v.fgd);
-  append_line(metrics_path, fj);
+  if (writer) append_line(metrics_path, fj);
   sum.best_metric = st.best_metric;
   sum.best_epoch = st.best_epoch;
   sum.best_metric_name = st.best_metric_name;
   if (fs::exists(best_path, ec)) sum.best_path = best_path;
+  if (dp) dp->group().barrier();  // nobody leaves while rank 0 still writes
   sum.seconds = seconds_since(t_start);
   return sum;
 }
 
-TrainSummary run_training(const TrainOptions& o) {
+TrainSummary run_training(const TrainOptions& opts) {
   const auto t_start = Clock::now();
-  require_paths(o);
-  auto ds = data::Dataset::open(o.data_dir);
-  ModelConfig cfg0 = o.config;
-  if (o.epochs >= 0) cfg0.epochs = o.epochs;
-  const ModelConfig cfg = finalize_config(cfg0, *ds, o.config_source.empty() ? "config" : o.config_source);
+  require_paths(opts);
+  require(opts.save_every >= 0, "--save-every", "must be ≥ 0");
+  auto ds = data::Dataset::open(opts.data_dir);
+  ModelConfig cfg0 = opts.config;
+  if (opts.epochs >= 0) cfg0.epochs = opts.epochs;
+  const std::string where = opts.config_source.empty() ? "config" : opts.config_source;
+  const ModelConfig cfg = finalize_config(cfg0, *ds, where);
+  // The baselines' published iterations make their own backward passes and random draws: no gradient
+  // all-reduce or global-batch draws are wired into them yet. Refused before any process group is formed.
+  require(cfg.model == ModelKind::kHierarchy || !dist::read_env().distributed(), where,
+          std::string("model: ") + enum_name(cfg.model) + " cannot be trained data-parallel yet (only hierarchy can)");
   const Skeleton sk = loss_skeleton(cfg, *ds);
-  const uint64_t seed = uint64_t(o.seed >= 0 ? o.seed : (cfg.random_seed >= 0 ? cfg.random_seed : 0));
-  const torch::Device dev = parse_device(o.device);
-  const RunPaths paths = prepare_run_dir(o);
+  const uint64_t seed = uint64_t(opts.seed >= 0 ? opts.seed : (cfg.random_seed >= 0 ? cfg.random_seed : 0));
+  torch::Device dev = parse_device(opts.device);
+  // Data-parallel when launched so (torchrun, srun, --nproc-per-node): rank 0 alone writes files and logs.
+  std::unique_ptr<dist::DataParallel> dp = dist::DataParallel::from_env(opts.dist, &dev, seed);
+  const int rank = dp ? dp->rank() : 0, world = dp ? dp->world_size() : 1;
+  TrainOptions o = opts;
+  if (rank > 0) {
+    o.quiet = true;
+    o.progress = false;
+  }
+  const RunPaths paths = prepare_run_dir(o, /*create=*/rank == 0);
   torch::manual_seed(seed);
   // Every text encoder starts from the same word vectors (published: one pre-trained matrix).
   EmbeddingReport rep;
@@ -312,7 +492,7 @@ TrainSummary run_training(const TrainOptions& o) {
       return std::make_pair(r.ret, r.total);
     };
     net.save = [model](const std::string& path, const ModelFileInfo& i) mutable { save_baseline_file(path, model, i); };
-    return run_loop(o, ds, cfg, sk, seed, dev, paths, net, t_start);
+    return run_loop(o, ds, cfg, sk, seed, dev, paths, net, dp.get(), t_start);
   }
 
   HA2GModel model(cfg);
@@ -322,28 +502,48 @@ TrainSummary run_training(const TrainOptions& o) {
       if (model->generator(k)->text_encoder) model->generator(k)->text_encoder->embedding->weight.copy_(emb);
     model->text->embedding->weight.copy_(emb);
   }
+  // Each rank's own stream (dropout) after the common initialisation; rank 0 keeps the single-process one.
+  if (rank > 0) torch::manual_seed(seed * 1000003ULL + uint64_t(rank));
   model->to(dev);
   model->train();
   auto opt = std::make_shared<Optimizers>(make_optimizers(model, cfg));
   net.module = model.get();
   net.named = named_optimizers(model, *opt);
-  net.validate = [model, dev](const data::Batch& b, at::Generator& g) mutable {
+  net.validate = [model, dev, world, rank](const data::Batch& b, at::Generator& g) mutable {
     const ModelConfig& c = model->config();
-    const WindowOutput w = eval::generate_eval_batch(model, b, g, c.quirks, -1, dev);
+    const WindowOutput w = eval::generate_eval_batch(model, b, g, c.quirks, -1, dev, world, rank);
     const torch::Tensor target = b.poses.to(dev);
     std::vector<torch::Tensor> tg;
     for (int k = 0; k < model->n_levels(); ++k) tg.push_back(level_target(c, k, target));
     return ValOutput{w.final_out(), reconstruction_loss(w.cascade.out, tg, c.huber_beta).item<double>()};
   };
-  net.step = [model, opt, dev, sk](const data::Batch& b, int64_t epoch) mutable {
+  // Data-parallel: gradients of the optimizers about to step are averaged over the ranks during backward.
+  std::shared_ptr<dist::GradReducer> gen_reduce, dis_reduce;
+  if (dp) {
+    auto gp = optimizer_params({opt->audio.get(), opt->text.get()});
+    for (auto& g : opt->gen) {
+      auto p = optimizer_params({g.get()});
+      gp.insert(gp.end(), p.begin(), p.end());
+    }
+    gen_reduce = std::make_shared<dist::GradReducer>(dp->group(), gp, /*average=*/true);
+    dis_reduce = std::make_shared<dist::GradReducer>(dp->group(), optimizer_params({opt->dis.get()}), true);
+  }
+  dist::DataParallel* dpp = dp.get();
+  net.step = [model, opt, dev, sk, dpp, gen_reduce, dis_reduce](const data::Batch& b, int64_t epoch) mutable {
     StepOptions so;
     so.epoch = epoch;
     so.skeleton = &sk;
-    StepResult r = train_step(model, *opt, batch_inputs(b, dev), so);
+    if (dpp) {
+      so.before_backward = [&](const char* phase) { (phase[0] == 'd' ? dis_reduce : gen_reduce)->arm(); };
+      so.after_backward = [&](const char* phase) { (phase[0] == 'd' ? dis_reduce : gen_reduce)->finish(); };
+    }
+    StepInputs in = batch_inputs(b, dev);
+    if (dpp) draw_for_global_batch(in, model->config(), model->n_levels(), epoch, *dpp, dev);
+    StepResult r = train_step(model, *opt, in, so);
     return std::make_pair(r.ret, r.total.item<double>());
   };
   net.save = [model](const std::string& path, const ModelFileInfo& i) mutable { save_model_file(path, model, i); };
-  return run_loop(o, ds, cfg, sk, seed, dev, paths, net, t_start);
+  return run_loop(o, ds, cfg, sk, seed, dev, paths, net, dp.get(), t_start);
 }
 
 // ---- motion autoencoder ---------------------------------------------------------------------------
@@ -370,14 +570,28 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
   // The TED Gesture FGD network (EmbeddingNet, pose mode) has its training iteration (train_step_embed) but
   // no loop here yet: asking for it is an error rather than silently training a MotionAE.
   require(cfg.net != FgdNet::kEmbeddingNet, where, "net: embedding_net is not trainable by train-ae yet (issue #13)");
-  const torch::Device dev = parse_device(o.device);
-  ensure_dir(o.out_dir);
+  torch::Device dev = parse_device(o.device);
+  auto dp = dist::DataParallel::from_env(o.dist, &dev, uint64_t(o.seed));
+  const int rank = dp ? dp->rank() : 0, world = dp ? dp->world_size() : 1;
+  const bool writer = rank == 0, quiet = o.quiet || !writer;
+  if (writer) ensure_dir(o.out_dir);
   torch::manual_seed(o.seed);
   MotionAE ae(MotionAEOptions(cfg.pose_dim).latent_dim(cfg.latent_dim).linear_leaky_slope(cfg.linear_leaky_slope));
   ae->to(dev);
   torch::optim::Adam adam(ae->parameters(), torch::optim::AdamOptions(cfg.learning_rate)
                                                 .betas({cfg.adam_beta1, cfg.adam_beta2})
                                                 .eps(1e-8));
+  // Data-parallel: the loss is a sum over the batch, so the ranks' gradients are summed (= one process
+  // with batch N·b).
+  std::unique_ptr<dist::GradReducer> reduce;
+  if (dp) {
+    const nlohmann::json opts = {{"seed", o.seed},           {"config", config_json(cfg)}, {"limit_train", o.limit_train},
+                                 {"limit_val", o.limit_val}, {"sync_bn", o.dist.sync_bn}};
+    dist::check_same_on_all_ranks(dp->group(), {{"options", dist::fingerprint(opts.dump())},
+                                                {"dataset", dataset_fingerprint(*ds)}});
+    dp->broadcast_module(*ae);  // after the check: another config would have other shapes
+    reduce = std::make_unique<dist::GradReducer>(dp->group(), ae->parameters(), /*average=*/false);
+  }
 
   data::LoaderOptions lo;
   lo.split = "train";
@@ -385,6 +599,8 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
   lo.seed = uint64_t(o.seed);
   lo.workers = o.workers;
   lo.limit = o.limit_train;
+  lo.rank = rank;
+  lo.world_size = world;
   data::Loader train_loader(ds, lo);
   require(train_loader.num_batches() > 0, o.data_dir, "the training split has fewer windows than one batch");
   data::LoaderOptions vo = lo;
@@ -392,13 +608,13 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
   vo.shuffle = false;
   vo.limit = o.limit_val;
   int64_t n_val = vo.limit > 0 ? std::min(vo.limit, ds->size(vo.split)) : ds->size(vo.split);
-  vo.batch_size = std::max<int64_t>(2, std::min<int64_t>(cfg.batch_size, n_val));
+  vo.batch_size = std::max<int64_t>(world > 1 ? 1 : 2, std::min<int64_t>(cfg.batch_size, n_val / world));
   data::Loader val_loader(ds, vo);
 
   const std::string best_path = (fs::path(o.out_dir) / "fgd_net.safetensors").string();
   const std::string last_path = (fs::path(o.out_dir) / "fgd_net_last.safetensors").string();
   const std::string metrics_path = (fs::path(o.out_dir) / "metrics_ae.jsonl").string();
-  write_bytes_atomic(metrics_path, "");
+  if (writer) write_bytes_atomic(metrics_path, "");
 
   auto val_loss = [&]() {
     ae->eval();
@@ -412,6 +628,11 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
       n += b->size();
     }
     ae->train();
+    if (dp) {
+      auto t = dp->sum({s, double(n)});
+      s = t[0];
+      n = int64_t(t[1]);
+    }
     return n ? s / double(n) : NAN;
   };
 
@@ -427,7 +648,7 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
     ae->train();
     train_loader.start_epoch(epoch);
     Progress bar("ae epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.epochs), train_loader.num_batches(),
-                 o.progress);
+                 o.progress && writer);
     double s = 0;
     int64_t n = 0;
     while (auto b = train_loader.next()) {
@@ -435,13 +656,20 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
       adam.zero_grad();
       auto t = autoencoder_loss(ae->forward(x).recon, x, cfg.cos_weight);
       require(torch::isfinite(t.loss).item<bool>(), "train-ae", "loss is not finite (diverged or bad data)");
+      if (reduce) reduce->arm();
       t.loss.backward();
+      if (reduce) reduce->finish();
       adam.step();
       s += t.loss.item<double>();
       n += b->size();
       bar.step(1, "loss " + fmt(s / double(n)));
     }
     bar.finish("loss " + fmt(n ? s / double(n) : NAN));
+    if (dp) {
+      auto t = dp->sum({s, double(n)});
+      s = t[0];
+      n = int64_t(t[1]);
+    }
     double v = val_loss();
     bool best = std::isfinite(v) && v < sum.best_val_loss;
     nlohmann::json info = base_info;
@@ -450,20 +678,23 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
     if (best) {
       sum.best_val_loss = v;
       sum.best_epoch = epoch;
-      save_fgd_net_file(best_path, ae, info);
+      if (writer) save_fgd_net_file(best_path, ae, info);
       sum.best_path = best_path;
     }
-    save_fgd_net_file(last_path, ae, info);
-    append_line(metrics_path, {{"epoch", epoch}, {"train_loss", num(n ? s / double(n) : NAN)}, {"val_loss", num(v)},
+    if (writer) save_fgd_net_file(last_path, ae, info);
+    if (writer) append_line(metrics_path, {{"epoch", epoch}, {"train_loss", num(n ? s / double(n) : NAN)}, {"val_loss", num(v)},
                                {"lr", lr}, {"best", best}, {"seconds", seconds_since(t_epoch)}});
     sum.final_val_loss = v;
     ++sum.epochs_run;
-    if (!o.quiet)
+    if (!quiet)
       std::fprintf(stderr, "ae epoch %lld: train loss %s, val loss %s\n", (long long)epoch, fmt(n ? s / double(n) : NAN).c_str(),
                    fmt(v).c_str());
   }
   if (sum.epochs_run == 0) sum.final_val_loss = sum.first_val_loss;
   sum.last_path = last_path;
+  sum.rank = rank;
+  sum.world_size = world;
+  if (dp) dp->group().barrier();
   sum.seconds = seconds_since(t_start);
   return sum;
 }

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "model/config.h"
+#include "train/distributed.h"
 
 namespace ha2g::train {
 
@@ -26,6 +27,9 @@ struct TrainOptions {
   int workers = -1;                // loader threads (-1 = config loader_workers)
   bool progress = true;            // progress bar on stderr
   bool quiet = false;              // no per-epoch log lines
+  int64_t save_every = 0;          // also save the resume state every N iterations (0 = at epoch ends only)
+  // Data-parallel settings, used when the environment names a launch (torchrun, srun, --nproc-per-node).
+  dist::DataParallelOptions dist;
 };
 
 struct EpochMetrics {
@@ -47,10 +51,12 @@ struct TrainSummary {
   double seconds = 0;
   std::string best_path, last_path;
   std::vector<EpochMetrics> epochs;
+  int rank = 0, world_size = 1;  // data-parallel: this process's rank (only rank 0 prints the summary)
   std::string line() const;  // the one-line summary printed at the end
 };
 
-// Runs (or resumes) training. Files in out_dir: last.safetensors (resume state), best.safetensors and
+// Runs (or resumes) training, data-parallel when the environment names a launch (rank 0 writes, all ranks
+// train; batch_size is per process; docs/training.md). Files in out_dir: last.safetensors (resume state), best.safetensors and
 // checkpoint_NNN.safetensors (model files, infer/model_file.h), metrics.jsonl (one JSON object per epoch
 // plus a final {"final": ...} object), config.yml (the effective config). Error on bad input.
 TrainSummary run_training(const TrainOptions& opt);
@@ -65,6 +71,7 @@ struct AeTrainOptions {
   int workers = 2;
   bool progress = true;
   bool quiet = false;
+  dist::DataParallelOptions dist;  // as TrainOptions::dist; the summed loss's gradients are summed over ranks
 };
 
 struct AeTrainSummary {
@@ -73,6 +80,7 @@ struct AeTrainSummary {
   int64_t best_epoch = -1;
   double seconds = 0;
   std::string best_path, last_path;
+  int rank = 0, world_size = 1;
   std::string line() const;
 };
 

@@ -78,8 +78,8 @@ void require_paths(const TrainOptions& o) {
   require(!o.out_dir.empty(), "--out", "no output folder given");
 }
 
-RunPaths prepare_run_dir(const TrainOptions& o) {
-  ensure_dir(o.out_dir);
+RunPaths prepare_run_dir(const TrainOptions& o, bool create) {
+  if (create) ensure_dir(o.out_dir);
   RunPaths p;
   p.last = (fs::path(o.out_dir) / "last.safetensors").string();
   p.best = (fs::path(o.out_dir) / "best.safetensors").string();
@@ -102,7 +102,7 @@ void start_metrics(const TrainOptions& o, const RunPaths& p, int64_t next_epoch,
 }
 
 Loaders make_loaders(const std::shared_ptr<const data::Dataset>& ds, const ModelConfig& cfg, const TrainOptions& o,
-                     uint64_t seed) {
+                     uint64_t seed, int rank, int world) {
   const int workers = o.workers >= 0 ? o.workers : int(cfg.loader_workers);
   data::LoaderOptions lo;
   lo.split = "train";
@@ -110,17 +110,20 @@ Loaders make_loaders(const std::shared_ptr<const data::Dataset>& ds, const Model
   lo.seed = seed;
   lo.workers = workers;
   lo.limit = o.limit_train;
+  lo.rank = rank;
+  lo.world_size = world;
+  const int64_t global_batch = cfg.batch_size * world;
   Loaders l;
   l.train = std::make_unique<data::Loader>(ds, lo);
   require(l.train->num_batches() > 0, o.data_dir,
           "the training split has " + std::to_string(l.train->num_samples()) + " windows, fewer than one batch of " +
-              std::to_string(cfg.batch_size));
+              std::to_string(global_batch) + (world > 1 ? " (batch_size × processes)" : ""));
   data::LoaderOptions vo = lo;
   vo.split = "val";
   vo.shuffle = false;
   vo.limit = o.limit_val;
   int64_t n_val = o.limit_val > 0 ? std::min(o.limit_val, ds->size("val")) : ds->size("val");
-  if (n_val < 2) {
+  if (n_val < 2 * world) {
     // No usable validation split: validate on the training windows rather than not at all.
     if (!o.quiet) std::fprintf(stderr, "train: warning: validation split has %lld windows; validating on training windows\n", (long long)n_val);
     vo.split = "train";
@@ -129,7 +132,7 @@ Loaders make_loaders(const std::shared_ptr<const data::Dataset>& ds, const Model
   }
   // Published validation uses the training batch size and drops the tail; a split smaller than one batch
   // is validated as one smaller batch instead of not at all.
-  vo.batch_size = std::max<int64_t>(2, std::min<int64_t>(cfg.batch_size, n_val));
+  vo.batch_size = std::max<int64_t>(world > 1 ? 1 : 2, std::min<int64_t>(cfg.batch_size, n_val / world));
   l.val = std::make_unique<data::Loader>(ds, vo);
   return l;
 }

@@ -27,19 +27,21 @@ struct RunPaths {
 };
 // Error when --data or --out is empty.
 void require_paths(const TrainOptions& o);
-// Creates out_dir; Error when resuming without a run there, or starting over one.
-RunPaths prepare_run_dir(const TrainOptions& o);
+// Creates out_dir (when `create`: data-parallel ranks other than 0 write nothing); Error when resuming
+// without a run there, or starting over one.
+RunPaths prepare_run_dir(const TrainOptions& o, bool create = true);
 // Keeps the metrics lines of epochs before next_epoch when resuming (else empties the file); writes config.yml.
 void start_metrics(const TrainOptions& o, const RunPaths& p, int64_t next_epoch, const ModelConfig& cfg);
 void append_line(const std::string& path, const nlohmann::json& j);
 
 // The training loader (shuffled, drop_last) and the validation loader (the val split, or the training windows
-// when it has fewer than 2, in one batch of at most batch_size).
+// when it has fewer than 2, in one batch of at most batch_size). Data-parallel (world > 1): this rank's share
+// of every global batch of batch_size × world windows, and of the validation windows.
 struct Loaders {
   std::unique_ptr<data::Loader> train, val;
 };
 Loaders make_loaders(const std::shared_ptr<const data::Dataset>& ds, const ModelConfig& cfg, const TrainOptions& o,
-                     uint64_t seed);
+                     uint64_t seed, int rank = 0, int world = 1);
 
 // The one-line per-epoch log.
 void log_epoch(const TrainOptions& o, const EpochMetrics& m);
