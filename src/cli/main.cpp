@@ -5,6 +5,7 @@
 #include "cli/command.h"
 #include "common/error.h"
 #include "ha2g/version.h"
+#include "train/distributed.h"
 
 namespace ha2g::cli {
 
@@ -16,6 +17,15 @@ std::vector<CommandEntry>& commands() {
 Command::Command(const char* name, const char* help, Setup setup) { commands().push_back({name, help, std::move(setup)}); }
 
 }  // namespace ha2g::cli
+
+namespace {
+// The one error line; a data-parallel worker also leaves it for its launcher (TORCHELASTIC_ERROR_FILE).
+int report(const std::string& what) {
+  std::fprintf(stderr, "error: %s\n", what.c_str());
+  ha2g::train::dist::record_error(what.substr(0, what.find('\n')));
+  return 1;
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace ha2g::cli;
@@ -46,14 +56,11 @@ int main(int argc, char** argv) {
     try {
       return runners[name]();
     } catch (const ha2g::Error& e) {
-      std::fprintf(stderr, "error: %s\n", e.what());
-      return 1;
+      return report(e.what());
     } catch (const c10::Error& e) {
-      std::fprintf(stderr, "error: %s\n", e.what_without_backtrace());
-      return 1;
+      return report(e.what_without_backtrace());
     } catch (const std::exception& e) {
-      std::fprintf(stderr, "error: %s\n", e.what());
-      return 1;
+      return report(e.what());
     }
   }
   return 0;
