@@ -33,7 +33,8 @@ grep -q 'HA2G_WITH_NCCL:BOOL=ON' "$BUILD/CMakeCache.txt" && echo "NCCL: compiled
 
 log "parity on cuda"
 if [ -d ../shared/parity ]; then
-  "$HA2G" parity ../shared/parity --device cuda | tail -n 3
+  # `ha2g parity` has no --device option yet (issue #17 item 5, not done): this reports that and goes on.
+  "$HA2G" parity ../shared/parity --device cuda 2>&1 | tail -n 3 || true
 else
   echo "skipped: ../shared/parity not found"
 fi

@@ -172,13 +172,13 @@ TEST(Collectives, SyncBatchNormEqualsOneProcessOverTheWholeBatch) {
   torch::manual_seed(3);
   auto x = torch::randn({8, 3, 5, 4});
   // One process, the whole batch.
-  BatchNorm2d ref(3);
+  auto ref = BatchNorm2d(3);
   auto xr = x.clone().requires_grad_(true);
   auto yr = ref(xr);
   (yr * yr.detach().sin()).sum().backward();
   std::vector<torch::Tensor> ys(2), gx(2), gw(2), rm(2), rv(2);
   two_ranks([&](dist::Group& g) {
-    BatchNorm2d bn(3);
+    auto bn = BatchNorm2d(3);
     dist::Group* gp = &g;
     auto reduce = [gp](const torch::Tensor& t) { return dist::allreduce_sum_autograd(*gp, t); };
     auto xs = x.slice(0, g.rank() * 4, g.rank() * 4 + 4).clone().requires_grad_(true);

@@ -44,4 +44,36 @@ torch::Tensor synced_batch_norm(const torch::Tensor& x, torch::Tensor& running_m
   return y;
 }
 
+void SyncableBatchNormImpl::reset() {
+  const int64_t n = options.num_features();
+  weight = register_parameter("weight", torch::ones({n}));
+  bias = register_parameter("bias", torch::zeros({n}));
+  running_mean = register_buffer("running_mean", torch::zeros({n}));
+  running_var = register_buffer("running_var", torch::ones({n}));
+  num_batches_tracked = register_buffer("num_batches_tracked", torch::tensor(int64_t(0), torch::kLong));
+}
+
+torch::Tensor SyncableBatchNormImpl::forward(const torch::Tensor& x) {
+  if (dims_ == 1)
+    TORCH_CHECK(x.dim() == 2 || x.dim() == 3, "expected 2D or 3D input (got ", x.dim(), "D input)");
+  else
+    TORCH_CHECK(x.dim() == 4, "expected 4D input (got ", x.dim(), "D input)");
+  const auto& reduce = batch_stats_reducer();
+  if (reduce && is_training())
+    return synced_batch_norm(x, running_mean, running_var, num_batches_tracked, weight, bias, options.momentum(),
+                             options.eps(), reduce);
+  // As LibTorch's BatchNormImplBase::forward (momentum 0.1, running statistics tracked).
+  double factor = options.momentum().value_or(0.0);
+  if (is_training()) {
+    num_batches_tracked += 1;
+    if (!options.momentum()) factor = 1.0 / num_batches_tracked.item<double>();
+  }
+  return torch::nn::functional::detail::batch_norm(x, running_mean, running_var, weight, bias, is_training(), factor,
+                                                   options.eps());
+}
+
+void SyncableBatchNormImpl::pretty_print(std::ostream& stream) const {
+  stream << "ha2g::BatchNorm" << dims_ << "d(" << options.num_features() << ")";
+}
+
 }  // namespace ha2g

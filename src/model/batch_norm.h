@@ -31,23 +31,25 @@ torch::Tensor batch_norm(BN& bn, const torch::Tensor& x) {
                            bn.options.momentum(), bn.options.eps(), reduce);
 }
 
-// For BatchNorm layers inside Sequentials (whose forward is the module's own).
-template <class Base>
-class SyncableBatchNormImpl : public Base {
+// BatchNorm for layers inside Sequentials (whose forward is the module's own): LibTorch's BatchNorm1d/2d
+// computation and parameter/buffer names, written out because LibTorch does not export the template base
+// a subclass of its BatchNorm modules would need.
+class SyncableBatchNormImpl : public torch::nn::Cloneable<SyncableBatchNormImpl> {
  public:
-  using Base::Base;
-  torch::Tensor forward(const torch::Tensor& x) { return batch_norm(static_cast<Base&>(*this), x); }
-};
+  SyncableBatchNormImpl(int64_t num_features, int dims) : options(num_features), dims_(dims) { reset(); }
+  void reset() override;
+  torch::Tensor forward(const torch::Tensor& x);
+  void pretty_print(std::ostream& stream) const override;
+  torch::nn::BatchNormOptions options;
+  torch::Tensor weight, bias, running_mean, running_var, num_batches_tracked;
+  bool is_training() const { return torch::nn::Module::is_training(); }
 
-class BatchNorm1dImpl : public SyncableBatchNormImpl<torch::nn::BatchNorm1dImpl> {
- public:
-  using SyncableBatchNormImpl<torch::nn::BatchNorm1dImpl>::SyncableBatchNormImpl;
+ private:
+  int dims_;
 };
-class BatchNorm2dImpl : public SyncableBatchNormImpl<torch::nn::BatchNorm2dImpl> {
- public:
-  using SyncableBatchNormImpl<torch::nn::BatchNorm2dImpl>::SyncableBatchNormImpl;
-};
-TORCH_MODULE(BatchNorm1d);
-TORCH_MODULE(BatchNorm2d);
+TORCH_MODULE(SyncableBatchNorm);
+
+inline SyncableBatchNorm BatchNorm1d(int64_t n) { return SyncableBatchNorm(n, 1); }
+inline SyncableBatchNorm BatchNorm2d(int64_t n) { return SyncableBatchNorm(n, 2); }
 
 }  // namespace ha2g
