@@ -54,10 +54,11 @@ void SyncableBatchNormImpl::reset() {
 }
 
 torch::Tensor SyncableBatchNormImpl::forward(const torch::Tensor& x) {
-  if (dims_ == 1)
+  if (dims_ == 1) {
     TORCH_CHECK(x.dim() == 2 || x.dim() == 3, "expected 2D or 3D input (got ", x.dim(), "D input)");
-  else
+  } else {
     TORCH_CHECK(x.dim() == 4, "expected 4D input (got ", x.dim(), "D input)");
+  }
   const auto& reduce = batch_stats_reducer();
   if (reduce && is_training())
     return synced_batch_norm(x, running_mean, running_var, num_batches_tracked, weight, bias, options.momentum(),

@@ -42,7 +42,6 @@ class SyncableBatchNormImpl : public torch::nn::Cloneable<SyncableBatchNormImpl>
   void pretty_print(std::ostream& stream) const override;
   torch::nn::BatchNormOptions options;
   torch::Tensor weight, bias, running_mean, running_var, num_batches_tracked;
-  bool is_training() const { return torch::nn::Module::is_training(); }
 
  private:
   int dims_;
