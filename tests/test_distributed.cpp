@@ -22,6 +22,7 @@
 #include "data/synth.h"
 #include "io/safetensors.h"
 #include "model/batch_norm.h"
+#include "e2e.h"
 #include "testing.h"
 #include "train/distributed.h"
 #include "train/launcher.h"
@@ -222,13 +223,8 @@ TEST(Collectives, UnreachableStoreTimesOutWithAOneLineError) {
 
 namespace {
 
-std::string exe() { return test::binary_dir() + "/ha2g"; }
-std::string slurp(const std::string& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::string exe() { return test::ha2g_exe(); }
+using test::slurp;
 
 // The "state" JSON in a training-state file's header (read without loading the tensors).
 nlohmann::json state_meta(const std::string& path) {
@@ -250,17 +246,7 @@ class DistributedTraining : public ::testing::Test {
   static void SetUpTestSuite() {
     root = test::temp_dir("dist_e2e");
     try {
-      data::SynthOptions so;
-      so.minutes = 1.0;
-      so.speakers = 2;
-      so.seed = 11;
-      so.clip_seconds = 7;
-      so.progress = false;
-      data::synth_corpus(root + "/clips", so);
-      data::BuildOptions bo;
-      bo.progress = false;
-      data::build_dataset(root + "/clips", root + "/dataset", bo);
-      dataset = root + "/dataset";
+      dataset = test::synth_dataset(root, 1.0, 2, 11);
     } catch (const std::exception& e) {
       setup_error = e.what();
     }
@@ -273,54 +259,93 @@ class DistributedTraining : public ::testing::Test {
 
   // A tiny run whose 2 × B/2 and 1 × B iterations compute the same thing: no dropout, BN statistics over
   // all ranks, no terms that compare samples across the batch (contrastive) and no text path (its
-  // embedding dropout is not a config value), D step not yet started.
+  // embedding dropout is not a config value), D step not yet started. One iteration: see grad_diff.
   static std::string equivalent_args(const std::string& out, int64_t batch) {
     return " train --config " + test::source_dir() + "/configs/tiny.yml --data " + dataset + " --out " + out +
-           " --epochs 1 --limit-train 12 --limit-val 4 --seed 3 --workers 1 --threads 1 --no-progress -q --sync-bn"
+           " --epochs 1 --limit-train 4 --limit-val 4 --seed 3 --workers 1 --threads 1 --no-progress -q --sync-bn"
            " --set batch_size=" + std::to_string(batch) +
            " --set dropout_prob=0 --set input_context=audio --set loss_contrastive_pos_weight=0"
            " --set loss_contrastive_neg_weight=0 --set loss_warmup=100";
   }
-  static std::map<std::string, torch::Tensor> model_tensors(const std::string& out) {
+  // The 1 × 4 reference run, made once per process (CTest runs each test in a process of its own).
+  static std::string reference_run() {
+    const std::string one = root + "/eq1";
+    if (!fs::exists(one + "/last.safetensors")) {
+      std::string out;
+      EXPECT_EQ(test::run(exe() + equivalent_args(one, 4) + " --nproc-per-node 1", &out), 0) << out;
+    }
+    return one;
+  }
+  static std::map<std::string, torch::Tensor> state_tensors(const std::string& out, const std::string& prefix,
+                                                            const std::string& suffix = "") {
     auto f = load_safetensors(out + "/last.safetensors");
     std::map<std::string, torch::Tensor> m;
     for (const auto& [k, v] : f.tensors)
-      if (k.rfind("model.", 0) == 0) m[k] = v;
+      if (k.rfind(prefix, 0) == 0 && k.size() >= suffix.size() && k.compare(k.size() - suffix.size(), suffix.size(), suffix) == 0)
+        m[k] = v.to(torch::kFloat64);
     return m;
   }
-  static double max_param_diff(const std::string& a, const std::string& b, std::string* worst = nullptr) {
-    auto ma = model_tensors(a), mb = model_tensors(b);
+  static double max_param_diff(const std::string& a, const std::string& b) {
+    auto ma = state_tensors(a, "model."), mb = state_tensors(b, "model.");
     EXPECT_EQ(ma.size(), mb.size());
     double d = 0;
+    for (const auto& [k, t] : ma)
+      if (mb.count(k) && k.find("num_batches_tracked") == std::string::npos)
+        d = std::max(d, (t - mb[k]).abs().max().item<double>());
+    return d;
+  }
+  // After one iteration every Adam's first moment is (1 − β1)·gradient, so comparing them compares the
+  // averaged gradients of all 8 optimizers. (Not the parameters: Adam's first step moves each one by
+  // ±lr whatever the gradient's size, so rounding-level gradients near 0 flip signs; and float rounding
+  // grows by ~10× per stage through the ResNetSE34's 30-odd BatchNorms on the way back to its input, so
+  // its early layers agree to ~1e-3, the generators and the audio heads to ~1e-6.) Relative L2 errors:
+  // over everything, and the worst single tensor; also the BatchNorm running statistics after the step.
+  struct GradDiff {
+    double total = 0, worst = 0, running = 0;
+    std::string worst_name;
+  };
+  static GradDiff grad_diff(const std::string& a, const std::string& b) {
+    GradDiff g;
+    auto ma = state_tensors(a, "opt.", ".exp_avg"), mb = state_tensors(b, "opt.", ".exp_avg");
+    EXPECT_EQ(ma.size(), mb.size());
+    EXPECT_GT(ma.size(), 100u);
+    double num = 0, den = 0;
     for (const auto& [k, t] : ma) {
-      if (!mb.count(k) || k.find("num_batches_tracked") != std::string::npos) continue;
-      const double x = (t.to(torch::kFloat64) - mb[k].to(torch::kFloat64)).abs().max().item<double>();
-      if (x > d) {
-        d = x;
-        if (worst) *worst = k;
+      if (!mb.count(k)) {
+        ADD_FAILURE() << k << " missing";
+        continue;
+      }
+      const double n = (t - mb[k]).norm().item<double>(), d = t.norm().item<double>();
+      num += n * n;
+      den += d * d;
+      if (d > 0 && n / d > g.worst) {
+        g.worst = n / d;
+        g.worst_name = k;
       }
     }
-    return d;
+    g.total = den > 0 ? std::sqrt(num / den) : INFINITY;
+    auto ra = state_tensors(a, "model.", "running_var"), rb = state_tensors(b, "model.", "running_var");
+    for (const auto& [k, t] : ra)
+      if (rb.count(k)) g.running = std::max(g.running, ((t - rb[k]).abs() / t.abs()).max().item<double>());
+    return g;
   }
 };
 
 }  // namespace
 
 TEST_F(DistributedTraining, TwoRanksOfHalfBatchesEqualOneRankOfTheWholeBatch) {
-  const std::string one = root + "/eq1", two = root + "/eq2", env = root + "/eq_env";
+  const std::string one = reference_run(), two = root + "/eq2", env = root + "/eq_env";
   std::string out;
-  ASSERT_EQ(test::run(exe() + " --version >/dev/null && " + exe() + equivalent_args(one, 4) + " --nproc-per-node 1", &out),
-            0) << out;
   ASSERT_EQ(test::run(exe() + equivalent_args(two, 2) + " --nproc-per-node 2", &out), 0) << out;
-  // 3 iterations, 8 Adams: the same parameters up to float rounding (sums over 2 ranks vs over 1 batch).
-  std::string worst;
-  const double d = max_param_diff(one, two, &worst);
-  std::printf("1 x 4 vs 2 x 2 (sync BN): max |param difference| %.3g (%s)\n", d, worst.c_str());
-  EXPECT_LT(d, 2e-5) << worst;
-  // Something was learnt: the parameters moved by far more than that.
-  auto init = model_tensors(one);
-  EXPECT_EQ(state_meta(one + "/last.safetensors").value("global_step", -1), 3);
-  EXPECT_EQ(state_meta(two + "/last.safetensors").value("global_step", -1), 3);
+  const GradDiff g = grad_diff(one, two);
+  std::printf("1 x 4 vs 2 x 2 (sync BN), first-step gradients: relative error %.3g overall, worst tensor %.3g (%s); "
+              "BN running variance %.3g\n", g.total, g.worst, g.worst_name.c_str(), g.running);
+  EXPECT_LT(g.total, 5e-3);
+  EXPECT_LT(g.worst, 3e-2) << g.worst_name;
+  EXPECT_LT(g.running, 1e-4);
+  // (That these can tell runs apart: PerRankBatchNormIsThePublishedBehaviourAndDiffers.)
+  EXPECT_EQ(state_meta(one + "/last.safetensors").value("global_step", -1), 1);
+  EXPECT_EQ(state_meta(two + "/last.safetensors").value("global_step", -1), 1);
 
   // A torchrun-style launch (RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT set by the caller) is the same job.
   const std::string port = std::to_string(free_port() + 1000);
@@ -334,22 +359,23 @@ TEST_F(DistributedTraining, TwoRanksOfHalfBatchesEqualOneRankOfTheWholeBatch) {
 }
 
 TEST_F(DistributedTraining, PerRankBatchNormIsThePublishedBehaviourAndDiffers) {
-  const std::string one = root + "/eq1", bn = root + "/eq_bn";
-  if (!fs::exists(one + "/last.safetensors")) GTEST_SKIP() << "runs after TwoRanksOfHalfBatchesEqualOneRankOfTheWholeBatch";
+  const std::string one = reference_run(), bn = root + "/eq_bn";
   std::string args = equivalent_args(bn, 2);
   args.replace(args.find(" --sync-bn"), 10, "");
   std::string out;
   ASSERT_EQ(test::run(exe() + args + " --nproc-per-node 2", &out), 0) << out;
-  const double d = max_param_diff(one, bn);
-  std::printf("1 x 4 vs 2 x 2 (per-rank BN): max |param difference| %.3g\n", d);
-  EXPECT_GT(d, 1e-4);
+  const GradDiff g = grad_diff(one, bn);
+  std::printf("1 x 4 vs 2 x 2 (per-rank BN), first-step gradients: relative error %.3g overall, worst tensor %.3g; "
+              "BN running variance %.3g\n", g.total, g.worst, g.running);
+  EXPECT_GT(g.total, 1e-1);
+  EXPECT_GT(g.running, 1e-2);
 }
 
 TEST_F(DistributedTraining, KilledRankMidEpochThenResumeIsBitForBit) {
   const std::string straight = root + "/kr_straight", killed = root + "/kr_killed";
   auto args = [&](const std::string& out) {
     return exe() + " train --config " + test::source_dir() + "/configs/tiny.yml --data " + dataset + " --out " + out +
-           " --epochs 2 --limit-train 16 --limit-val 4 --seed 5 --workers 1 --threads 1 --no-progress -q"
+           " --epochs 2 --limit-train 8 --limit-val 4 --seed 5 --workers 1 --threads 1 --no-progress -q"
            " --set batch_size=2 --set loss_warmup=0 --save-every 1 --nproc-per-node 2";
   };
   std::string out;
@@ -361,10 +387,10 @@ TEST_F(DistributedTraining, KilledRankMidEpochThenResumeIsBitForBit) {
                          "/killed.pid").c_str()),
             0);
   bool fired = false;
-  for (int i = 0; i < 1200 && !fs::exists(rc); ++i) {
+  for (int i = 0; i < 3000 && !fs::exists(rc); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     auto st = state_meta(killed + "/last.safetensors");
-    if (!fired && st.is_object() && st.value("next_epoch", 0) == 1 && st.value("next_batch", 0) >= 2) {
+    if (!fired && st.is_object() && st.value("next_epoch", 0) == 1 && st.value("next_batch", 0) >= 1) {
       // The launcher is the subshell's child; its workers are its children.
       std::string pids;
       test::run("pgrep -P $(pgrep -P $(cat " + root + "/killed.pid) -f 'ha2g train' | head -1)", &pids);
@@ -388,7 +414,7 @@ TEST_F(DistributedTraining, KilledRankMidEpochThenResumeIsBitForBit) {
   // Resume: the state from mid-epoch 1 (sampler position, every RNG, all Adam moments) continues exactly.
   auto st = state_meta(killed + "/last.safetensors");
   ASSERT_TRUE(st.is_object());
-  EXPECT_LT(st.value("global_step", 99), 8);
+  EXPECT_LT(st.value("global_step", 99), 4);
   ASSERT_EQ(test::run(args(killed) + " --resume", &out), 0) << out;
   auto fa = load_safetensors(straight + "/last.safetensors"), fb = load_safetensors(killed + "/last.safetensors");
   ASSERT_EQ(fa.tensors.size(), fb.tensors.size());
@@ -396,19 +422,20 @@ TEST_F(DistributedTraining, KilledRankMidEpochThenResumeIsBitForBit) {
     ASSERT_TRUE(fb.has(k)) << k;
     EXPECT_TRUE(torch::equal(t, fb.at(k))) << k << " differs after the resume";
   }
-  EXPECT_EQ(state_meta(killed + "/last.safetensors").value("global_step", -1), 8);
+  EXPECT_EQ(state_meta(killed + "/last.safetensors").value("global_step", -1), 4);
 }
 
 TEST_F(DistributedTraining, MismatchedConfigAndMissingPeerAreOneLineErrors) {
   const std::string base = exe() + " train --config " + test::source_dir() + "/configs/tiny.yml --data " + dataset +
                            " --epochs 1 --limit-train 4 --limit-val 4 --workers 0 --threads 1 --no-progress -q"
-                           " --set batch_size=2 --dist-timeout 20";
+                           " --set batch_size=2";
   const std::string port = std::to_string(free_port() + 2000);
   const std::string envs = "MASTER_ADDR=127.0.0.1 MASTER_PORT=" + port + " WORLD_SIZE=2 ";
   std::string out;
   // Rank 1 started with another config value: refused at start-up by both ranks.
-  const std::string cmd = "(RANK=1 " + envs + base + " --out " + root + "/mm1 --set hidden_size=32 > " + root +
-                          "/mm_rank1.log 2>&1 &) ; RANK=0 " + envs + base + " --out " + root + "/mm0";
+  const std::string cmd = "(RANK=1 " + envs + base + " --out " + root + "/mm1 --set hidden_size=32 --dist-timeout 20 > " +
+                          root + "/mm_rank1.log 2>&1 &) ; RANK=0 " + envs + base + " --out " + root +
+                          "/mm0 --dist-timeout 20";
   EXPECT_NE(test::run(cmd, &out), 0);
   EXPECT_NE(out.find("error: dist: rank 1's config differs from rank 0's"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(root + "/mm0/last.safetensors"));

@@ -18,6 +18,7 @@
 #include "model/ha2g_model.h"
 #include "parity/checks.h"
 #include "skeleton/skeleton.h"
+#include "e2e.h"
 #include "testing.h"
 #include "train/checkpoint.h"
 #include "train/losses.h"
@@ -265,17 +266,7 @@ class TrainEndToEnd : public ::testing::Test {
   static void SetUpTestSuite() {
     root = test::temp_dir("train_e2e");
     try {
-      data::SynthOptions so;
-      so.minutes = 2.5;
-      so.speakers = 2;
-      so.seed = 7;
-      so.clip_seconds = 7;
-      so.progress = false;
-      data::synth_corpus(root + "/clips", so);
-      data::BuildOptions bo;
-      bo.progress = false;
-      data::build_dataset(root + "/clips", root + "/dataset", bo);
-      dataset = root + "/dataset";
+      dataset = test::synth_dataset(root, 2.5, 2, 7);
     } catch (const std::exception& e) {
       setup_error = e.what();
     }
