@@ -287,24 +287,27 @@ struct GradReducer::Bucket {
 GradReducer::GradReducer(Group& group, std::vector<torch::Tensor> params, bool average, int64_t bucket_bytes)
     : group_(group), average_(average), params_(std::move(params)) {
   // Backward produces gradients roughly in reverse order of construction: fill buckets from the end.
+  // Sizes first, then one allocation per bucket (growing a bucket per parameter is quadratic: seconds at
+  // start-up for the full model).
   where_.resize(params_.size());
+  std::vector<int64_t> sizes;
+  std::vector<torch::TensorOptions> options;
   for (size_t k = params_.size(); k-- > 0;) {
     const auto& p = params_[k];
     require(p.defined() && p.requires_grad(), "dist", "gradient reducer: parameter without gradient");
     const int64_t bytes = p.numel() * int64_t(p.element_size());
-    const bool fits = !buckets_.empty() &&
-                      (buckets_.back()->members.empty() ||
-                       buckets_.back()->flat.numel() * int64_t(buckets_.back()->flat.element_size()) + bytes <= bucket_bytes) &&
-                      buckets_.back()->flat.scalar_type() == p.scalar_type() && buckets_.back()->flat.device() == p.device();
+    const bool fits = !buckets_.empty() && sizes.back() * int64_t(p.element_size()) + bytes <= bucket_bytes &&
+                      options.back().dtype() == p.dtype() && options.back().device() == p.device();
     if (!fits) {
       buckets_.push_back(std::make_unique<Bucket>());
-      buckets_.back()->flat = torch::zeros({0}, p.options().requires_grad(false));
+      sizes.push_back(0);
+      options.push_back(p.options().requires_grad(false));
     }
-    auto& b = *buckets_.back();
-    where_[k] = {buckets_.size() - 1, b.flat.numel()};
-    b.members.push_back(k);
-    b.flat = torch::zeros({b.flat.numel() + p.numel()}, b.flat.options());
+    where_[k] = {buckets_.size() - 1, sizes.back()};
+    buckets_.back()->members.push_back(k);
+    sizes.back() += p.numel();
   }
+  for (size_t i = 0; i < buckets_.size(); ++i) buckets_[i]->flat = torch::zeros({sizes[i]}, options[i]);
   seen_.assign(params_.size(), 0);
   for (size_t k = 0; k < params_.size(); ++k)
     hook_ids_.push_back(params_[k].register_hook([this, k](torch::Tensor g) { on_grad(k, g); }));
