@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -447,4 +448,18 @@ TEST_F(DistributedTraining, MismatchedConfigAndMissingPeerAreOneLineErrors) {
             0);
   EXPECT_EQ(out.rfind("error: dist: rank 0", 0), 0u) << out;
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 60.0);
+  // A baseline under a launcher: refused before any process group is formed (no peer, no wait).
+  const auto t1 = std::chrono::steady_clock::now();
+  const std::string cfg = test::source_dir() + "/configs/baselines/seq2seq_expressive.yml";
+  EXPECT_NE(test::run("RANK=0 MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(free_port() + 2000) +
+                          " WORLD_SIZE=2 " + exe() + " train --config " + cfg + " --data " + dataset + " --out " +
+                          root + "/baseline --dist-timeout 60 --no-progress -q",
+                      &out),
+            0);
+  EXPECT_NE(out.find("error: " + cfg + ": model: seq2seq cannot be trained data-parallel yet (only hierarchy can)\n"),
+            std::string::npos)
+      << out;
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+  EXPECT_FALSE(fs::exists(root + "/baseline"));
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(), 30.0);
 }

@@ -82,8 +82,9 @@ Command train_cmd(
     "Writes <out>/best.safetensors (best validation metric: FGD with --ae, else the validation L1),\n"
     "<out>/checkpoint_NNN.safetensors every `checkpoint_every` epochs, <out>/last.safetensors (resume state:\n"
     "model, optimizers, epoch, RNG), <out>/metrics.jsonl (one JSON object per epoch) and <out>/config.yml.\n"
-    "Data-parallel on several processes (docs/training.md): --nproc-per-node N on one machine, or under\n"
-    "torchrun / srun (one process per device; the environment names the ranks). batch_size is per process.\n"
+    "HA2G trains data-parallel on several processes (docs/training.md; not the baselines yet): --nproc-per-node N\n"
+    "on one machine, or under torchrun / srun (one process per device; the environment names the ranks).\n"
+    "batch_size is per process.\n"
     "Example: ha2g train --config configs/tiny.yml --data ds --out run --nproc-per-node 2",
     [](CLI::App& app) {
       struct Args {
