@@ -67,7 +67,8 @@ NpyHeader parse_npy_header(std::string_view b, const std::string& src) {
   if (descr == "<b1") descr = "|b1";
   out.descr = descr;
   if (shape_s.size() < 2 || shape_s.front() != '(' || shape_s.back() != ')') fail(src, "bad npy shape");
-  uint64_t numel = 1;
+  uint64_t nonzero = 1;
+  bool empty = false;
   std::string inner = shape_s.substr(1, shape_s.size() - 2);
   size_t p = 0;
   while (p < inner.size()) {
@@ -77,13 +78,18 @@ NpyHeader parse_npy_header(std::string_view b, const std::string& src) {
     while (e < inner.size() && inner[e] >= '0' && inner[e] <= '9') ++e;
     if (e == p || e - p > 15) fail(src, "bad npy shape '" + shape_s + "'");
     uint64_t d = std::stoull(inner.substr(p, e - p));
-    if (d != 0 && numel > (uint64_t(1) << 40) / d) fail(src, "npy array too large");
-    numel *= d;
+    // Bounded even after a 0 dimension: LibTorch multiplies the others when computing strides.
+    if (d != 0) {
+      if (nonzero > (uint64_t(1) << 40) / d) fail(src, "npy array too large (shape " + shape_s + ")");
+      nonzero *= d;
+    } else {
+      empty = true;
+    }
     out.shape.push_back(int64_t(d));
     p = e;
     if (out.shape.size() > 16) fail(src, "too many npy dims");
   }
-  out.numel = numel;
+  out.numel = empty ? 0 : nonzero;
   out.fortran_order = fortran.find("True") != std::string::npos;
   out.data_offset = hstart + hlen;
   return out;

@@ -10,6 +10,7 @@
 
 #include "common/atomic_file.h"
 #include "common/error.h"
+#include "common/yaml.h"
 #include "skeleton/skeleton.h"
 
 namespace ha2g {
@@ -67,6 +68,13 @@ void set_from_yaml(T& field, const YAML::Node& n, const std::string& key, const 
       }
       if (!n.IsScalar()) bad("not a scalar");
       field = n.as<std::string>();
+      // Configs are written back as JSON (model files, config.yml), whose writer throws on invalid UTF-8
+      // (an uncaught exception found by fuzz_config): refuse it here, naming the key.
+      try {
+        (void)nlohmann::json(field).dump();
+      } catch (const nlohmann::json::exception&) {
+        bad("not valid UTF-8 text");
+      }
     } else {
       if (!n.IsScalar()) bad("not a scalar");
       if constexpr (std::is_same_v<T, int64_t>) {
@@ -151,7 +159,7 @@ bool is_group(const std::string& group) {
 template <class C>
 void apply_yaml_map(C& cfg, const YAML::Node& root, const std::string& source, const std::string& prefix) {
   for (const auto& kv : root) {
-    const std::string key = prefix + kv.first.as<std::string>();
+    const std::string key = prefix + yaml_key(kv.first, source);
     if (prefix.empty() && is_group<C>(key)) {
       if (kv.second.IsNull()) continue;
       if (!kv.second.IsMap()) fail(source, "key '" + key + "'" + yaml_mark(kv.second) + ": expected a map of switches");
@@ -178,12 +186,7 @@ std::string value_text(const T& v) {
 
 template <class C>
 C parse_config_yaml(const std::string& yaml_text, const std::string& source) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    fail(source, std::string("YAML syntax error: ") + e.what());
-  }
+  YAML::Node root = load_yaml_guarded(yaml_text, source);
   C cfg;
   if (!root.IsNull()) {
     if (!root.IsMap()) fail(source, "a config file must be a YAML map of key: value");
@@ -204,12 +207,7 @@ void apply_config_override(C& cfg, const std::string& key_eq_value, const std::s
   if (eq == std::string::npos || eq == 0) fail(source, "expected key=value, got '" + key_eq_value + "'");
   std::string key = key_eq_value.substr(0, eq);
   std::string value = key_eq_value.substr(eq + 1);
-  YAML::Node n;
-  try {
-    n = YAML::Load(value);
-  } catch (const YAML::Exception& e) {
-    fail(source, "key '" + key + "': cannot parse value '" + value + "'");
-  }
+  YAML::Node n = load_yaml_guarded(value, source + " (key '" + key + "')");
   bool ok = with_field(cfg, key, [&](auto& field) { set_from_yaml(field, n, key, source); });
   if (!ok) fail(source, "unknown key '" + key + "'");
   validate_config(cfg, source);

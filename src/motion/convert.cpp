@@ -10,15 +10,6 @@
 namespace ha2g::motion {
 namespace {
 
-std::string lower_ext(const std::string& path) {
-  const auto dot = path.find_last_of('.');
-  const auto slash = path.find_last_of('/');
-  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
-  std::string e = path.substr(dot + 1);
-  for (char& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return e;
-}
-
 torch::Tensor to_tensor(std::vector<float>&& v, int64_t T, int64_t J) {
   auto t = torch::from_blob(v.data(), {T, J, 3}, torch::kFloat32).clone();
   v.clear();
@@ -44,10 +35,6 @@ std::string fmt(const char* f, A... a) {
 
 }  // namespace
 
-bool is_motion_file(const std::string& path) {
-  const std::string e = lower_ext(path);
-  return e == "bvh" || e == "npz";
-}
 
 KeypointClip load_motion_keypoints(const std::string& path, const Skeleton& sk, const SourceOptions& opt) {
   require(opt.source_fps >= 0 && opt.source_fps <= 1000 && std::isfinite(opt.source_fps), "--source-fps", "must be in (0, 1000]");

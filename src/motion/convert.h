@@ -7,15 +7,13 @@
 #include <vector>
 
 #include "motion/bvh.h"
+#include "motion/formats.h"
 #include "motion/joint_map.h"
 #include "motion/retarget.h"
 #include "motion/smplx.h"
 #include "skeleton/skeleton.h"
 
 namespace ha2g::motion {
-
-// True for the outside formats handled here: .bvh and .npz (by extension, case-insensitive).
-bool is_motion_file(const std::string& path);
 
 struct SourceOptions {
   std::string bvh_map;                    // preset or YAML file; "" = detected from the joint names

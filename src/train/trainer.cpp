@@ -231,9 +231,12 @@ TrainSummary run_loop(const TrainOptions& o, const std::shared_ptr<const data::D
   TrainState st;
   st.best_metric_name = o.ae_path.empty() ? "val_loss" : "fgd";
   const int64_t global_batch = cfg.batch_size * world;
-  if (o.resume) {
-    st = load_train_state(last_path, *net.module, net.named);
+  if (o.resume && paths.have_state) {
+    std::string used;
+    std::vector<std::string> passed_over;
+    st = resume_train_state(last_path, *net.module, net.named, &used, &passed_over);
     net.module->train();
+    for (const auto& n : passed_over) std::fprintf(stderr, "train: warning: %s; using %s\n", n.c_str(), used.c_str());
     if (dp && !dp->restore_rng_states(st.tensors, dev, seed, st.next_epoch) && !o.quiet)
       std::fprintf(stderr, "train: warning: the state was saved by another number of processes; the per-process "
                            "random streams (dropout) start afresh, the rest continues exactly\n");
@@ -242,6 +245,8 @@ TrainSummary run_loop(const TrainOptions& o, const std::shared_ptr<const data::D
     if (!o.quiet)
       std::fprintf(stderr, "train: resuming %s at epoch %lld%s\n", o.out_dir.c_str(), (long long)st.next_epoch,
                    st.next_batch > 0 ? (", iteration " + std::to_string(st.next_batch)).c_str() : "");
+  } else if (o.resume && !o.quiet) {
+    std::fprintf(stderr, "train: resuming %s at epoch 0 (it was stopped before its first state was saved)\n", o.out_dir.c_str());
   }
   if (dp) {
     const nlohmann::json opts = {{"seed", seed}, {"epochs", cfg.epochs}, {"limit_train", o.limit_train},
@@ -252,11 +257,11 @@ TrainSummary run_loop(const TrainOptions& o, const std::shared_ptr<const data::D
         {"config", dist::fingerprint(config_to_json(cfg).dump())},
         {"dataset", dataset_fingerprint(*ds)},
         {"options", dist::fingerprint(opts.dump())}};
-    if (o.resume)
+    if (o.resume && paths.have_state)
       items.push_back({"resume state", dist::fingerprint(std::to_string(st.next_epoch) + "/" + std::to_string(st.global_step))});
     dist::check_same_on_all_ranks(dp->group(), items);
     // After the check: a rank with another config would have other parameter shapes.
-    if (!o.resume) dp->broadcast_module(*net.module);
+    if (!(o.resume && paths.have_state)) dp->broadcast_module(*net.module);
     if (!o.quiet)
       std::fprintf(stderr, "train: %d processes (%s, %s), batch %lld per process = %lld per iteration%s\n", world,
                    dp->group().backend().c_str(), dp->env().source.c_str(), (long long)cfg.batch_size,

@@ -12,6 +12,7 @@
 #include "common/progress.h"
 #include "common/runtime.h"
 #include "skeleton/skeleton.h"
+#include "train/checkpoint.h"
 
 namespace ha2g::train::detail {
 namespace fs = std::filesystem;
@@ -85,11 +86,15 @@ RunPaths prepare_run_dir(const TrainOptions& o, bool create) {
   p.best = (fs::path(o.out_dir) / "best.safetensors").string();
   p.metrics = (fs::path(o.out_dir) / "metrics.jsonl").string();
   std::error_code ec;
+  p.have_state = fs::exists(p.last, ec) || fs::exists(previous_state_path(p.last), ec);
+  const bool started = fs::exists(p.metrics, ec) || fs::exists(fs::path(o.out_dir) / "config.yml", ec);
   if (o.resume)
-    require(fs::exists(p.last, ec), p.last, "nothing to resume (no training state in " + o.out_dir + ")");
+    require(p.have_state || started, p.last, "nothing to resume (no training state in " + o.out_dir + ")");
   else
-    require(!fs::exists(p.last, ec), o.out_dir,
+    require(!p.have_state, o.out_dir,
             "already holds a training run (last.safetensors): pass --resume to continue it or choose another --out");
+  if (int n = create ? remove_stale_temps(o.out_dir) : 0; n > 0 && !o.quiet)
+    std::fprintf(stderr, "train: removed %d temporary file(s) left by an interrupted run\n", n);
   return p;
 }
 

@@ -24,11 +24,14 @@ ModelConfig finalize_config(ModelConfig cfg, const data::Dataset& ds, const std:
 
 struct RunPaths {
   std::string last, best, metrics;
+  bool have_state = false;  // a resume state (last, or the previous one it replaced) is there
 };
 // Error when --data or --out is empty.
 void require_paths(const TrainOptions& o);
 // Creates out_dir (when `create`: data-parallel ranks other than 0 write nothing); Error when resuming
-// without a run there, or starting over one.
+// without a run there, or starting over one. Crash safety: a killed run leaves its last complete state
+// (atomic writes) and at most hidden temporaries, removed here (when `create`); a run killed before its
+// first state was saved resumes from epoch 0.
 RunPaths prepare_run_dir(const TrainOptions& o, bool create = true);
 // Keeps the metrics lines of epochs before next_epoch when resuming (else empties the file); writes config.yml.
 void start_metrics(const TrainOptions& o, const RunPaths& p, int64_t next_epoch, const ModelConfig& cfg);
