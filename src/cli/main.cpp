@@ -9,6 +9,7 @@
 #include "cli/command.h"
 #include "common/error.h"
 #include "ha2g/version.h"
+#include "train/distributed.h"
 
 namespace ha2g::cli {
 
@@ -45,6 +46,12 @@ std::string command_table(bool markdown) {
 }  // namespace ha2g::cli
 
 namespace {
+// The one error line; a data-parallel worker also leaves it for its launcher (TORCHELASTIC_ERROR_FILE).
+int report(const std::string& what) {
+  std::fprintf(stderr, "error: %s\n", what.c_str());
+  ha2g::train::dist::record_error(what.substr(0, what.find('\n')));
+  return 1;
+}
 
 const char* kAbout =
     "ha2g " HA2G_VERSION " — HA2G co-speech gesture generation (Liu et al., CVPR 2022) on LibTorch.\n"
@@ -107,14 +114,11 @@ int main(int argc, char** argv) {
     try {
       return runners[name]();
     } catch (const ha2g::Error& e) {
-      std::fprintf(stderr, "error: %s\n", e.what());
-      return 1;
+      return report(e.what());
     } catch (const c10::Error& e) {
-      std::fprintf(stderr, "error: %s\n", e.what_without_backtrace());
-      return 1;
+      return report(e.what_without_backtrace());
     } catch (const std::exception& e) {
-      std::fprintf(stderr, "error: %s\n", e.what());
-      return 1;
+      return report(e.what());
     }
   }
   print_table();  // options but no command
