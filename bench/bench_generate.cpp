@@ -62,6 +62,7 @@ int main(int argc, char** argv) {
     ModelConfig cfg;  // published TED-Expressive sizes: hidden 300, 4 layers
     cfg.n_words = n_words;
     cfg.n_speakers = 1370;
+    resolve_config(cfg);  // pose_dim 0 = the dataset's (126)
     torch::manual_seed(0);
     HA2GModel model(cfg);
     model->eval();

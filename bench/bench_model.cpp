@@ -85,6 +85,7 @@ int main(int argc, char** argv) {
     ModelConfig cfg;  // published TED-Expressive: hidden 300, 4 layers, 6 levels
     cfg.n_words = words;
     cfg.n_speakers = speakers;
+    resolve_config(cfg);  // pose_dim 0 = the dataset's (126)
     torch::manual_seed(0);
     HA2GModel m(cfg);
     m->eval();

@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
     cfg.n_layers = layers;
     cfg.n_words = 2000;
     cfg.n_speakers = 100;
+    resolve_config(cfg);  // pose_dim 0 = the dataset's (126)
     HA2GModel model(cfg);
     model->to(dev);
     model->train();
