@@ -84,9 +84,12 @@ void save_train_state(const std::string& path, torch::nn::Module& model, const s
     const std::string prev = previous_state_path(path);
     const std::string tmp = temp_path_for(prev);
     ::unlink(tmp.c_str());
-    if (::link(path.c_str(), tmp.c_str()) == 0)
+    if (::link(path.c_str(), tmp.c_str()) == 0) {
       rename_atomic(tmp, prev);
-    else
+      // rename() of two links to one file is a no-op that leaves `tmp`: after a kill between the link and
+      // the new save, ".prev" and `path` are the same file (found by the kill test).
+      ::unlink(tmp.c_str());
+    } else
       ::unlink(tmp.c_str());  // no hard links on this filesystem: only the newest state is kept
   }
   save_safetensors(path, t, meta, /*digest=*/true);
