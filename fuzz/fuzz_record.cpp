@@ -22,14 +22,8 @@ ha2g::fuzz::Seeds make_seeds() {
     s.push_back({std::string("record_") + sk.name, std::string(1, char(k)) +
                                                       ha2g::data::serialize_record(ha2g::craft::small_record(g, sk, 3, words))});
   }
-  ha2g::data::DatasetMeta m;
   const ha2g::Skeleton& sk = ha2g::skeleton_by_name("ted_expressive");
-  m.geometry = g;
-  m.norm_mean_dir_vec = m.stats.mean_dir_vec = sk.mean_dir_vec;
-  m.norm_mean_pose = m.stats.mean_pose = sk.mean_pose;
-  m.stats.avg_angle.assign(sk.angle_pairs.size(), 0.5);
-  m.stats.var_angle.assign(sk.angle_pairs.size(), 0.1);
-  m.stats.change_angle.assign(sk.angle_pairs.size(), 0.01);
+  ha2g::data::DatasetMeta m = ha2g::craft::small_meta(sk);
   m.words.add("hello");
   m.speakers.add("s");
   m.build_report = {{"clips", {{"total", 1}}}};

@@ -43,18 +43,23 @@ inline data::WindowRecord small_record(const data::WindowGeometry& g, const Skel
 }
 
 // Writes the dataset to `dir` (replaced) with `per_split` records in each split.
-inline void write_small_dataset(const std::string& dir, int per_split = 2, const std::string& skeleton = "ted_expressive") {
-  const Skeleton& sk = skeleton_by_name(skeleton);
+// Dataset metadata for small_geometry() windows of `sk`: the skeleton's means, fixed angle statistics; no
+// words, speakers or counts (callers add theirs).
+inline data::DatasetMeta small_meta(const Skeleton& sk) {
   data::DatasetMeta m;
-  m.skeleton = skeleton;
   m.geometry = small_geometry();
-  m.norm_mean_dir_vec = sk.mean_dir_vec;
-  m.norm_mean_pose = sk.mean_pose;
-  m.stats.mean_dir_vec = sk.mean_dir_vec;
-  m.stats.mean_pose = sk.mean_pose;
+  m.norm_mean_dir_vec = m.stats.mean_dir_vec = sk.mean_dir_vec;
+  m.norm_mean_pose = m.stats.mean_pose = sk.mean_pose;
   m.stats.avg_angle.assign(sk.angle_pairs.size(), 0.5);
   m.stats.var_angle.assign(sk.angle_pairs.size(), 0.1);
   m.stats.change_angle.assign(sk.angle_pairs.size(), 0.01);
+  return m;
+}
+
+inline void write_small_dataset(const std::string& dir, int per_split = 2, const std::string& skeleton = "ted_expressive") {
+  const Skeleton& sk = skeleton_by_name(skeleton);
+  data::DatasetMeta m = small_meta(sk);
+  m.skeleton = skeleton;
   m.stats.n_frames = 10;
   m.stats.n_windows = per_split;
   for (const char* w : {"hello", "world"}) m.words.add(w);

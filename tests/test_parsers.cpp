@@ -527,13 +527,7 @@ TEST(Lmdb, VerifyFindsARecordInconsistentWithItsWords) {
   const std::string root = test::temp_dir("verify_bad");
   const auto g = craft::small_geometry();
   const Skeleton& sk = skeleton_by_name("ted_expressive");
-  data::DatasetMeta m;
-  m.geometry = g;
-  m.norm_mean_dir_vec = m.stats.mean_dir_vec = sk.mean_dir_vec;
-  m.norm_mean_pose = m.stats.mean_pose = sk.mean_pose;
-  m.stats.avg_angle.assign(sk.angle_pairs.size(), 0.5);
-  m.stats.var_angle.assign(sk.angle_pairs.size(), 0.1);
-  m.stats.change_angle.assign(sk.angle_pairs.size(), 0.01);
+  data::DatasetMeta m = craft::small_meta(sk);
   m.words.add("hello");
   m.words.add("world");
   m.speakers.add("s");
