@@ -1,6 +1,9 @@
 // Device parsing and thread setup (see runtime.h).
 #include "common/runtime.h"
 
+#include <dlfcn.h>
+
+#include <cstdlib>
 #include <filesystem>
 #include <thread>
 
@@ -18,9 +21,25 @@ torch::Device parse_device(const std::string& name) {
   fail("--device", "unknown device '" + name + "' (expected cpu, cuda or cuda:N)");
 }
 
+namespace {
+// LibTorch parallelises with its own OpenMP pool and calls BLAS from inside it. Debian's LibTorch uses
+// OpenBLAS (pthreads build), which starts a second pool of one thread per core that spins and yields
+// while it waits: the two pools then take turns on the same cores. Measured on 2 cores (bench_generate,
+// 60 s, full size): 6.9x real time with OpenBLAS's default, 23.9x with one OpenBLAS thread; one training
+// iteration at batch 8 under load: 38 s vs 3 s. So BLAS runs single-threaded in the calling thread, unless
+// the user chose otherwise with OPENBLAS_NUM_THREADS. Looked up at run time: no link dependency on a
+// particular BLAS, nothing happens with another one (MKL follows at::set_num_threads itself).
+void single_threaded_blas() {
+  if (std::getenv("OPENBLAS_NUM_THREADS") != nullptr) return;
+  using SetThreads = void (*)(int);
+  if (auto f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) f(1);
+}
+}  // namespace
+
 void use_all_cores(int n) {
   if (n <= 0) n = int(std::max(1u, std::thread::hardware_concurrency()));
   at::set_num_threads(n);
+  single_threaded_blas();
 }
 
 std::vector<std::string> data_dirs(const std::string& name, const std::string& source_dir) {

@@ -164,13 +164,16 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
     const int64_t limit = opt.trim_to_audio ? plan.audio_frames : plan.total_frames;
     int64_t emitted = 0;
 
-    // The audio encoder does not depend on earlier chunks: it runs for a group of chunks in one batch
-    // (encode_window_audio), and each chunk's window gets its rows. The cascade then runs chunk by chunk
+    // The audio encoder and every level's text encoder do not depend on earlier chunks: they run for a group
+    // of chunks in one batch (encode_window_audio, text_encoder; at batch 1 the six text encoders took
+    // a third of a chunk's time), and each chunk's window gets its rows. The cascade then runs chunk by chunk
     // (a chunk's seed poses are the previous chunk's output). The first group is a single chunk so that
     // the first frames come out early; later groups are bounded so memory does not grow with the input.
     int64_t g0 = 0, g1 = 0;
     WindowAudio group_audio;
     torch::Tensor group_text;
+    std::vector<torch::Tensor> group_text_feat;  // per level (G, n_poses, feat_size)
+    const bool uses_text = cfg.input_context == InputContext::kBoth || cfg.input_context == InputContext::kText;
     for (int64_t i = 0; i < plan.n_chunks; ++i) {
       if (i == g1) {
         g0 = i;
@@ -190,6 +193,9 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
         }
         group_text = torch::tensor(slots_all, torch::kInt64).view({G, n_poses});
         group_audio = encode_window_audio(model, slices.to(dev), vid.repeat({G}));
+        group_text_feat.clear();
+        if (uses_text)
+          for (int k = 0; k < L; ++k) group_text_feat.push_back(model->generator(k)->text_encoder(group_text.to(dev)));
       }
       const int64_t s0 = plan.spec_start[size_t(i)];
       torch::Tensor text = group_text.narrow(0, i - g0, 1);
@@ -197,6 +203,7 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
       WindowInputs in;
       in.audio = chunk_rows(group_audio, i - g0);
       in.text = text.to(dev);
+      for (const auto& f : group_text_feat) in.text_feat.push_back(f.narrow(0, i - g0, 1));
       in.vid = vid;
       in.seed = seed.to(dev);
       if (opt.eps.defined() && cfg.z_type != ZType::kNone)

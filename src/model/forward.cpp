@@ -55,6 +55,7 @@ WindowOutput forward_window(HA2GModel& model, const WindowInputs& in, const Wind
   CascadeInput ci;
   ci.audio = r.audio.levels;
   ci.text = in.text;
+  ci.text_feat = in.text_feat;
   ci.vid = in.vid;
   ci.seed = in.seed;
   ci.eps = r.eps;

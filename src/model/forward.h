@@ -26,6 +26,7 @@ struct WindowInputs {
   torch::Tensor ref_frames;  // identity: frames only (may be undefined → f_id ~ N(0, I))
   std::optional<WindowAudio> audio;  // precomputed audio side (encode_window_audio)
   torch::Tensor text;        // (B, T) int64 word slots (PAD 0)
+  std::vector<torch::Tensor> text_feat;  // optional per level (B, T, feat): text already encoded (CascadeInput)
   torch::Tensor vid;         // (B,) int64 speaker ids
   torch::Tensor seed;        // (B, ≥ n_pre_poses, pose_dim) normalized dir vecs; the first n_pre_poses are used
   std::vector<torch::Tensor> eps;  // per level (B, z_size); empty = drawn or zero by the policy

@@ -39,7 +39,7 @@ PoseGeneratorImpl::PoseGeneratorImpl(const PoseGeneratorOptions& o) : options(o)
 
 GeneratorOutput PoseGeneratorImpl::forward(const torch::Tensor& pre_seq, const torch::Tensor& text,
                                            const torch::Tensor& audio, const torch::Tensor& vid,
-                                           const torch::Tensor& eps) {
+                                           const torch::Tensor& eps, const torch::Tensor& text_feat) {
   const auto& o = options;
   require(pre_seq.defined() && pre_seq.dim() == 3 && pre_seq.size(2) == o.pose_dim() + 1, "pre_seq",
           "expected (B, T, " + std::to_string(o.pose_dim() + 1) + "), got " +
@@ -56,7 +56,14 @@ GeneratorOutput PoseGeneratorImpl::forward(const torch::Tensor& pre_seq, const t
                                  (audio.defined() ? shape_str(audio.sizes().vec()) : std::string("nothing")));
     parts.push_back(audio);
   }
-  if (ctx == InputContext::kBoth || ctx == InputContext::kText) {
+  if ((ctx == InputContext::kBoth || ctx == InputContext::kText) && text_feat.defined()) {
+    require(text_feat.dim() == 3 && text_feat.size(0) == B && text_feat.size(1) == T &&
+                text_feat.size(2) == o.feat_size(),
+            "text feature", "expected (" + std::to_string(B) + ", " + std::to_string(T) + ", " +
+                                std::to_string(o.feat_size()) + "), got " + shape_str(text_feat.sizes().vec()));
+    r.text_feat = text_feat;
+    parts.push_back(r.text_feat);
+  } else if (ctx == InputContext::kBoth || ctx == InputContext::kText) {
     require(text.defined() && text.dim() == 2 && text.size(0) == B && text.size(1) == T, "text",
             "expected (" + std::to_string(B) + ", " + std::to_string(T) + ") word indices, got " +
                 (text.defined() ? shape_str(text.sizes().vec()) : std::string("nothing")));

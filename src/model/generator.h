@@ -39,9 +39,10 @@ struct PoseGeneratorImpl : torch::nn::Module {
   explicit PoseGeneratorImpl(const PoseGeneratorOptions& o);
   // pre_seq (B,T,pose_dim+1); text (B,T) int64; audio (B,T,feat) (may be undefined unless used);
   // vid (B,) int64 (needed for z_type speaker); eps (B,z_size): z = mu + eps·exp(0.5·logvar) for
-  // z_type speaker, z = eps for random; when undefined eps ~ N(0, I) is drawn here.
+  // z_type speaker, z = eps for random; when undefined eps ~ N(0, I) is drawn here. text_feat
+  // (B,T,feat), when given, is text_encoder(text) computed beforehand (then `text` is not read).
   GeneratorOutput forward(const torch::Tensor& pre_seq, const torch::Tensor& text, const torch::Tensor& audio,
-                          const torch::Tensor& vid, const torch::Tensor& eps = {});
+                          const torch::Tensor& vid, const torch::Tensor& eps = {}, const torch::Tensor& text_feat = {});
   int64_t input_size() const { return in_size; }
   PoseGeneratorOptions options;
   int64_t in_size = 0;

@@ -149,6 +149,8 @@ CascadeOutput run_cascade(HA2GModel& model, const CascadeInput& in, const ModelQ
             "expected one feature tensor per level (" + std::to_string(L) + "), got " + std::to_string(in.audio.size()));
   require(in.eps.empty() || int(in.eps.size()) == L, "eps",
           "expected none or one epsilon per level (" + std::to_string(L) + "), got " + std::to_string(in.eps.size()));
+  require(in.text_feat.empty() || int(in.text_feat.size()) == L, "text features",
+          "expected none or one per level (" + std::to_string(L) + "), got " + std::to_string(in.text_feat.size()));
   require(in.seed.defined(), "seed poses", "missing");
   CascadeOutput r;
   torch::Tensor prev;
@@ -156,7 +158,8 @@ CascadeOutput run_cascade(HA2GModel& model, const CascadeInput& in, const ModelQ
     auto& g = model->generator(k);
     auto pre = build_pre_seq(cfg, k, in.seed, prev, T, quirks);
     const torch::Tensor eps = in.eps.empty() ? torch::Tensor() : in.eps[size_t(k)];
-    auto o = g->forward(pre, in.text, uses_audio ? in.audio[size_t(k)] : torch::Tensor(), in.vid, eps);
+    const torch::Tensor text_feat = in.text_feat.empty() ? torch::Tensor() : in.text_feat[size_t(k)];
+    auto o = g->forward(pre, in.text, uses_audio ? in.audio[size_t(k)] : torch::Tensor(), in.vid, eps, text_feat);
     prev = o.out;
     r.pre_seq.push_back(pre);
     r.out.push_back(o.out);

@@ -48,6 +48,9 @@ TORCH_MODULE(HA2GModel);
 struct CascadeInput {
   std::vector<torch::Tensor> audio;  // per level (B, T, 32) (HA2GModel::level_audio); unused entries may be undefined
   torch::Tensor text;                // (B, T) int64 word slots (PAD 0)
+  // Optional per level (B, T, feat_size): that level's text-encoder output for `text`, computed beforehand
+  // (long-audio generation encodes the words of many chunks in one batch); empty = encoded here.
+  std::vector<torch::Tensor> text_feat;
   torch::Tensor vid;                 // (B,) int64 speaker ids
   torch::Tensor seed;                // (B, ≥ n_pre_poses, pose_dim) normalized dir vecs; first n_pre_poses frames used
   // Per level (B, z_size) epsilon; missing / undefined entries are drawn N(0, I) by the generator. The
