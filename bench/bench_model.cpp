@@ -46,7 +46,11 @@ Timing run(HA2GModel& m, int64_t B, int reps, int warmup, GruBackend backend, to
     auto f = m->encode_audio(spec, vid);
     sync();
     auto t1 = std::chrono::steady_clock::now();
-    CascadeInput in{m->level_audio(f), text, vid, seed, {}};
+    CascadeInput in;
+    in.audio = m->level_audio(f);
+    in.text = text;
+    in.vid = vid;
+    in.seed = seed;
     auto c = run_cascade(m, in);
     sync();
     auto t2 = std::chrono::steady_clock::now();

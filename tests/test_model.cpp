@@ -451,6 +451,43 @@ TEST(FastGru, EveryInstructionSetMatchesStockGru) {
   set_gru_kernels(before);
 }
 
+TEST(Model, PrecomputedTextFeaturesGiveTheSameCascade) {
+  // Long-audio generation encodes the words of a group of chunks in one batch and hands each chunk its
+  // rows (CascadeInput::text_feat); the cascade must not change.
+  torch::manual_seed(3);
+  HA2GModel m(small_config());
+  m->eval();
+  torch::InferenceMode g;
+  auto in = random_input(m, 3);
+  std::vector<torch::Tensor> feats;
+  for (int k = 0; k < m->n_levels(); ++k) feats.push_back(m->generator(k)->text_encoder(in.text));
+  for (int64_t row : {0, 2}) {
+    CascadeInput one;
+    for (const auto& a : in.audio) one.audio.push_back(a.narrow(0, row, 1));
+    one.text = in.text.narrow(0, row, 1);
+    one.vid = in.vid.narrow(0, row, 1);
+    one.seed = in.seed.narrow(0, row, 1);
+    for (int k = 0; k < m->n_levels(); ++k) one.eps.push_back(torch::zeros({1, m->config().z_size}));
+    auto a = run_cascade(m, one);
+    for (const auto& f : feats) one.text_feat.push_back(f.narrow(0, row, 1));
+    auto b = run_cascade(m, one);
+    EXPECT_TRUE(torch::allclose(a.final_out(), b.final_out(), 1e-5, 1e-6)) << "row " << row;
+  }
+  CascadeInput bad = in;
+  bad.text_feat = {feats[0]};
+  EXPECT_NE(error_of([&] { run_cascade(m, bad); }).find("one per level"), std::string::npos);
+}
+
+TEST(FastGru, DirectionsRunInParallel) {
+  // at::parallel_for is a header template: without OpenMP in gru.cpp its pragma is compiled out and the two
+  // directions run one after the other (a 1.6x slower cascade on 2 cores, silently).
+#if defined(__GNUC__) && !defined(__clang__)
+  EXPECT_TRUE(fast_gru_directions_in_parallel());
+#else
+  GTEST_SKIP() << "only GCC builds use LibTorch's OpenMP pool in gru.cpp";
+#endif
+}
+
 TEST(FastGru, SameBitsOnOneThreadAndTwo) {
   // Each output is one fixed sequence of operations, whatever the split of directions and batch rows.
   torch::manual_seed(13);

@@ -120,6 +120,14 @@ torch::Tensor fast_gru_forward(torch::nn::GRU& gru, const torch::Tensor& x_in) {
   return x;
 }
 
+bool fast_gru_directions_in_parallel() {
+#ifdef _OPENMP
+  return true;
+#else
+  return false;
+#endif
+}
+
 torch::Tensor run_gru(torch::nn::GRU& gru, const torch::Tensor& x, GruBackend backend) {
   const bool inference = !gru->is_training() && !torch::GradMode::is_enabled();
   if (backend == GruBackend::Fast) {

@@ -20,6 +20,9 @@ torch::Tensor run_gru(torch::nn::GRU& gru, const torch::Tensor& x, GruBackend ba
 // The fast path alone (no mode checks); exposed for tests and benchmarks.
 torch::Tensor fast_gru_forward(torch::nn::GRU& gru, const torch::Tensor& x);
 
+// Whether this build runs the two directions of a layer on two threads (gru.cpp compiled with OpenMP).
+bool fast_gru_directions_in_parallel();
+
 // Sum of the two directions of a bidirectional GRU output: out[..., :H] + out[..., H:].
 torch::Tensor sum_directions(const torch::Tensor& out, int64_t hidden);
 
