@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     use_all_cores(threads);
+    reuse_freed_memory();  // as ha2g train
     torch::Device dev = parse_device(device);
     torch::manual_seed(0);
     ModelConfig cfg;  // published TED-Expressive defaults

@@ -30,6 +30,7 @@ struct CompareArgs {
 int run_compare(const CompareArgs& a) {
   require(!a.models.empty(), "--models", "no model given");
   use_all_cores(a.threads);
+  reuse_freed_memory();
   const torch::Device dev = parse_device(a.device);
   MotionAE ae = load_fgd_net_file(a.ae, dev);
   auto ds = data::Dataset::open(a.data);

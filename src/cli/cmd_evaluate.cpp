@@ -43,6 +43,7 @@ struct EvalArgs {
 
 int run_evaluate(const EvalArgs& a) {
   use_all_cores(a.threads);
+  reuse_freed_memory();
   const torch::Device dev = parse_device(a.device);
   // HA2G or one of the baselines (docs/baselines.md): the same protocol, each network's evaluation call.
   AnyModel m = load_any_model(a.model, dev);

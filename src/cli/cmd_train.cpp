@@ -73,6 +73,7 @@ void use_cores(int threads) {
       threads = std::max(1, int(std::thread::hardware_concurrency()) / env.local_world_size);
   }
   use_all_cores(threads);
+  reuse_freed_memory();
 }
 
 Command train_cmd(

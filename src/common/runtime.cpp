@@ -2,6 +2,7 @@
 #include "common/runtime.h"
 
 #include <dlfcn.h>
+#include <malloc.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -40,6 +41,15 @@ void use_all_cores(int n) {
   if (n <= 0) n = int(std::max(1u, std::thread::hardware_concurrency()));
   at::set_num_threads(n);
   single_threaded_blas();
+}
+
+void reuse_freed_memory() {
+  // Measured on 2 cores: `ha2g evaluate` (default model, 192 windows) 30 -> 55 windows/s at batch 32,
+  // 21 -> 55 at batch 64, +80 MB peak RSS at batch 32; a full-size training iteration (batch 8, after the
+  // warm-up) 2.65 -> 2.25 s at the same peak RSS. glibc had been unmapping the activations and faulting
+  // them in again batch after batch (a quarter of evaluate's time was in the kernel's page-fault path).
+  mallopt(M_MMAP_MAX, 0);              // every block from the heap (the mmap threshold caps at 32 MB)
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);  // and freed heap memory stays for the next batch
 }
 
 std::vector<std::string> data_dirs(const std::string& name, const std::string& source_dir) {

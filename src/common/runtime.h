@@ -10,8 +10,14 @@ namespace ha2g {
 // "cpu", "cuda", "cuda:N" → torch::Device; Error when CUDA is asked for but unavailable.
 torch::Device parse_device(const std::string& name);
 
-// Uses every core for intra-op parallelism (or `n` threads when n > 0).
+// Uses every core for intra-op parallelism (or `n` threads when n > 0), with BLAS single-threaded inside
+// LibTorch's pool (runtime.cpp says why).
 void use_all_cores(int n = 0);
+
+// Keeps freed large blocks in the process for reuse (glibc malloc) instead of returning each to the
+// system and faulting it in again on the next batch: for commands that run the same large batches over
+// and over (train, train-ae, evaluate, compare). Costs some resident memory.
+void reuse_freed_memory();
 
 // Where files that ship with ha2g (`name` = "models", "web") are looked for, in order: <exe dir>/../<name>,
 // <exe dir>/<name>, <exe dir>/../share/ha2g/<name> (an install), then `source_dir` (the source tree's copy)

@@ -102,7 +102,7 @@ std::string EvalReport::table() const {
     s << b << v << "\n";
   };
   s << "evaluation on split '" << split << "': " << windows << " windows (" << batches << " batches of " << batch_size
-    << ")\n";
+    << ") in " << fmt(seconds, 1) << " s (" << fmt(seconds > 0 ? double(windows) / seconds : 0.0, 1) << " windows/s)\n";
   row("FGD", fgd.failed ? fmt(fgd.value, 0) + "  (" + fgd.note + ")" : fmt(fgd.value) + (fgd.retried ? "  (retried with 1e-6·I)" : ""));
   row(std::string("BC (") + (bc_headline_with_mean ? "angles + mean dir vec" : "angles without mean") + ")",
       bc_cell(bc_headline_with_mean ? bc_with_mean : bc_without_mean));
