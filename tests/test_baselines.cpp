@@ -1,10 +1,19 @@
 // Tests of the paper's baselines (Seq2Seq, Speech2Gesture, Joint Embedding, Trimodal) and the TED Gesture
-// FGD network: shapes, the quirk switches both ways, and parity with ../shared/parity/baselines.
+// FGD network: shapes, the quirk switches both ways, long-audio generation through the shared chunk loop and
+// the generate pipeline, and parity with ../shared/parity/baselines.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include "app/pipeline.h"
 #include "baselines/baseline_model.h"
 #include "baselines/options.h"
 #include "common/error.h"
+#include "infer/generate_baseline.h"
+#include "modelfile/model_file.h"
+#include "render/motion.h"
 #include "baselines/wav_encoder.h"
 #include "model/config.h"
 #include "parity/checks.h"
@@ -202,6 +211,149 @@ TEST(Baselines, ModelOfEachKindGeneratesWindows) {
   }
   auto cfg = tiny();
   EXPECT_THROW(BaselineModel{cfg}, Error);  // model: hierarchy is HA2GModel
+}
+
+// ---------------------------------------------------------------- long-audio generation
+
+std::vector<float> tone(double seconds, uint32_t seed = 1) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> nd(0.f, 0.05f);
+  std::vector<float> x(size_t(seconds * 16000));
+  for (size_t i = 0; i < x.size(); ++i) x[i] = float(0.3 * std::sin(2 * M_PI * 180 * double(i) / 16000)) + nd(rng);
+  return x;
+}
+
+const std::vector<std::string> kVocab = {"<pad>", "<sos>", "<eos>", "<unk>", "hello", "world",
+                                         "a",     "b",     "c",     "d",     "e",     "f"};  // n_words 12
+
+BaselineModel tiny_model(ModelKind k) {
+  torch::manual_seed(5);
+  auto cfg = tiny();
+  cfg.model = k;
+  BaselineModel m(cfg);
+  m->eval();
+  return m;
+}
+
+constexpr ModelKind kBaselineKinds[] = {ModelKind::kSeq2Seq, ModelKind::kSpeech2Gesture, ModelKind::kJointEmbedding,
+                                        ModelKind::kMultimodalContext};
+
+TEST(BaselineGenerate, EveryKindGeneratesSeveralChunksLikeHa2g) {
+  const double seconds = 5.0;  // three chunks of 34 frames at a stride of 30
+  const auto x = tone(seconds);
+  for (ModelKind k : kBaselineKinds) {
+    BaselineModel m = tiny_model(k);
+    const ModelConfig& cfg = m->config();
+    GenerateOptions o;
+    o.seed = 7;
+    o.words = {{"hello", 0.2, 0.6}, {"world", 0.7, 1.1}, {"a", 2.5, 2.9}, {"b", 4.1, 4.4}};
+    o.word_index = make_word_index(kVocab);
+    std::vector<FrameBlock> blocks;
+    o.on_frames = [&](const FrameBlock& b) { blocks.push_back(b); };
+    GenerateResult r = generate_baseline_from_audio(m, x, o);
+    // The HA2G chunk plan of the same audio, and frames covering the audio exactly.
+    const ChunkPlan plan = plan_chunks(int64_t(x.size()), chunk_geometry(cfg, model_mel_options(cfg)), true);
+    EXPECT_GT(r.plan.n_chunks, 1) << enum_name(k);
+    EXPECT_EQ(r.plan.n_chunks, plan.n_chunks) << enum_name(k);
+    EXPECT_EQ(r.normalized.size(0), int64_t(std::ceil(seconds * double(cfg.motion_resampling_framerate)))) << enum_name(k);
+    EXPECT_EQ(r.normalized.size(1), cfg.pose_dim);
+    EXPECT_TRUE(torch::isfinite(r.normalized).all().item<bool>()) << enum_name(k);
+    EXPECT_GT(r.normalized.abs().sum().item<double>(), 0) << enum_name(k);
+    // The streamed blocks are the result (seq2seq's smoothing included), in order, one per chunk.
+    ASSERT_EQ(int64_t(blocks.size()), r.plan.n_chunks) << enum_name(k);
+    std::vector<torch::Tensor> parts;
+    for (const auto& b : blocks) parts.push_back(b.normalized);
+    EXPECT_TRUE(torch::equal(torch::cat(parts), r.normalized)) << enum_name(k);
+    // Seq2Seq's output is already its own smoothing (the fit is a projection); the others' is not.
+    torch::Tensor again = r.normalized.clone();
+    seq2seq_smooth_chunk(again, 1, cfg.n_poses, cfg.n_pre_poses);
+    EXPECT_EQ(torch::allclose(again, r.normalized, 1e-4, 1e-4), k == ModelKind::kSeq2Seq) << enum_name(k);
+    // The seed reproduces a run; the random kinds draw from it.
+    o.on_frames = nullptr;
+    EXPECT_TRUE(torch::equal(generate_baseline_from_audio(m, x, o).normalized, r.normalized)) << enum_name(k);
+    if (k == ModelKind::kJointEmbedding || k == ModelKind::kMultimodalContext) {
+      o.seed = 8;
+      EXPECT_FALSE(torch::equal(generate_baseline_from_audio(m, x, o).normalized, r.normalized)) << enum_name(k);
+    }
+    // Short input (one chunk, padded) and trim off: the published 34 + 30·(N − 1) frames.
+    GenerateOptions s;
+    EXPECT_EQ(generate_baseline_from_audio(m, tone(0.5), s).normalized.size(0),
+              int64_t(std::ceil(0.5 * double(cfg.motion_resampling_framerate))));
+    s.trim_to_audio = false;
+    EXPECT_EQ(generate_baseline_from_audio(m, x, s).normalized.size(0), plan.total_frames);
+  }
+}
+
+TEST(BaselineGenerate, SeedPosesAndTextReachTheModel) {
+  const auto x = tone(3.0);
+  for (ModelKind k : {ModelKind::kSeq2Seq, ModelKind::kMultimodalContext}) {
+    BaselineModel m = tiny_model(k);
+    GenerateOptions o;
+    const auto base = generate_baseline_from_audio(m, x, o).normalized;
+    GenerateOptions w = o;
+    w.words = {{"hello", 0.2, 0.6}, {"world", 0.7, 1.1}};
+    w.word_index = make_word_index(kVocab);
+    EXPECT_FALSE(torch::equal(generate_baseline_from_audio(m, x, w).normalized, base)) << enum_name(k);
+    GenerateOptions p = o;
+    p.seed_poses = torch::full({4, m->config().pose_dim}, 0.5);
+    EXPECT_FALSE(torch::equal(generate_baseline_from_audio(m, x, p).normalized, base)) << enum_name(k);
+    p.seed_poses = torch::full({2, m->config().pose_dim}, 0.5);  // fewer than n_pre_poses
+    EXPECT_THROW(generate_baseline_from_audio(m, x, p), Error);
+  }
+}
+
+TEST(BaselineGenerate, Seq2SeqSmoothingIsTheCubicLeastSquaresFit) {
+  const int64_t n_poses = 34, n_pre = 4, T = 94;
+  // A cubic in the frame index is its own fit; noise added to one window is reduced there only.
+  torch::Tensor t = torch::arange(T, torch::kFloat64).unsqueeze(1);
+  torch::Tensor cubic = (0.001 * t.pow(3) - 0.05 * t.pow(2) + 0.3 * t + 1).repeat({1, 3}).to(torch::kFloat32);
+  torch::Tensor out = cubic.clone();
+  seq2seq_smooth_chunk(out, 1, n_poses, n_pre);  // frames [30, 42)
+  EXPECT_TRUE(torch::allclose(out, cubic, 1e-4, 1e-3));
+  torch::manual_seed(2);
+  torch::Tensor noisy = cubic + 0.5 * torch::randn_like(cubic);
+  out = noisy.clone();
+  seq2seq_smooth_chunk(out, 1, n_poses, n_pre);
+  EXPECT_TRUE(torch::equal(out.narrow(0, 0, 30), noisy.narrow(0, 0, 30)));
+  EXPECT_TRUE(torch::equal(out.narrow(0, 42, T - 42), noisy.narrow(0, 42, T - 42)));
+  const double err_before = (noisy - cubic).narrow(0, 30, 12).pow(2).sum().item<double>();
+  const double err_after = (out - cubic).narrow(0, 30, 12).pow(2).sum().item<double>();
+  EXPECT_LT(err_after, 0.6 * err_before);
+  // The fit's residual is orthogonal to the cubic polynomials (least squares): Vᵀ(y − ŷ) = 0.
+  torch::Tensor x = torch::arange(12, torch::kFloat64).unsqueeze(1);
+  torch::Tensor V = torch::cat({torch::ones_like(x), x, x.pow(2), x.pow(3)}, 1);
+  torch::Tensor resid = (noisy - out).narrow(0, 30, 12).to(torch::kFloat64);
+  EXPECT_LT(V.transpose(0, 1).matmul(resid).abs().max().item<double>(), 1e-2);
+}
+
+TEST(BaselineGenerate, PipelineWritesEveryOutputForABaselineFile) {
+  namespace fs = std::filesystem;
+  const std::string dir = test::temp_dir("baseline_pipeline");
+  for (ModelKind k : kBaselineKinds) {
+    BaselineModel m = tiny_model(k);
+    ModelFileInfo info;
+    info.hint = "tiny baseline";
+    info.words = kVocab;
+    info.speakers = {"", "alice", "bob", "carol", "dan"};
+    const std::string file = dir + "/" + enum_name(k) + ".safetensors";
+    save_baseline_file(file, m, info);
+    PipelineOptions p;
+    p.model_path = file;
+    p.out_dir = dir + "/out_" + enum_name(k);
+    p.speaker = "bob";
+    p.width = 160;
+    p.height = 120;
+    p.progress = false;
+    if (k != ModelKind::kMultimodalContext) p.formats = {"json", "npy", "bvh"};  // one video is enough
+    auto rep = run_pipeline(tone(3.0), {{"hello", 0.1, 0.6}, {"world", 0.7, 1.2}}, {{"file", "synthetic"}}, p);
+    EXPECT_EQ(rep.written.size(), p.formats.size()) << enum_name(k);
+    for (const auto& f : p.formats) EXPECT_TRUE(fs::exists(p.out_dir + "/gestures." + f)) << f;
+    EXPECT_EQ(rep.result.normalized.size(0), 45);  // 3 s at 15 fps
+    Motion back = load_motion(p.out_dir + "/gestures.json");
+    EXPECT_EQ(back.n_frames(), 45);
+    EXPECT_EQ(back.info["model"]["method"], method_name(k));
+    EXPECT_EQ(back.info["settings"]["speaker_name"], "bob");
+  }
 }
 
 // ---------------------------------------------------------------- parity fixtures

@@ -14,6 +14,7 @@
 #include "app/words.h"
 #include "audio/features.h"
 #include "common/runtime.h"
+#include "infer/generate_baseline.h"
 #include "media/video_input.h"
 #include "motion/convert.h"
 #include "render/bvh.h"
@@ -96,9 +97,20 @@ PipelineModel load_pipeline_model(const std::string& path, const std::string& de
   PipelineModel pm;
   pm.path = path.empty() ? default_model_path() : path;
   pm.device = device;
-  pm.loaded = load_model_file(pm.path, parse_device(device));
-  pm.loaded.model->eval();
+  if (model_file_kind(pm.path) == ModelKind::kHierarchy) {
+    pm.loaded = load_model_file(pm.path, parse_device(device));
+    pm.loaded.model->eval();
+  } else {
+    pm.baseline = load_baseline_file(pm.path, parse_device(device));
+    pm.baseline.model->eval();
+  }
   return pm;
+}
+
+int64_t PipelineModel::n_parameters() const {
+  int64_t n = 0;
+  for (const auto& t : is_baseline() ? baseline.model->parameters() : loaded.model->parameters()) n += t.numel();
+  return n;
 }
 
 namespace {
@@ -136,15 +148,14 @@ PipelineReport run_pipeline(const PipelineModel& pm, const std::vector<float>& s
   check_pipeline_inputs(samples_16k, opt);
 
   const std::string& model_path = pm.path;
-  const LoadedModel& lm = pm.loaded;
-  HA2GModel model = lm.model;  // a handle to the same module
-  ModelConfig cfg = lm.config;
+  const ModelFileInfo& info = pm.info();
+  ModelConfig cfg = pm.config();
   for (const auto& q : opt.quirk_overrides) apply_config_override(cfg, "quirks." + q, "--quirk");
   const Skeleton& sk = config_skeleton(cfg);
 
   GenerateOptions g;
   g.quirks = cfg.quirks;
-  g.speaker = resolve_speaker(opt.speaker, lm.info, std::max<int64_t>(cfg.n_speakers, 1));
+  g.speaker = resolve_speaker(opt.speaker, info, std::max<int64_t>(cfg.n_speakers, 1));
   g.seed = opt.seed;
   g.trim_to_audio = opt.trim_to_audio;
   g.progress = opt.progress;
@@ -163,10 +174,16 @@ PipelineReport run_pipeline(const PipelineModel& pm, const std::vector<float>& s
     }
   }
   g.words = words;
-  g.word_index = make_word_index(lm.info.words);
-  if (!words.empty() && lm.info.words.empty()) warn(rep, "the model has no word vocabulary; the transcript is not used");
+  g.word_index = make_word_index(info.words);
+  if (!words.empty() && info.words.empty()) warn(rep, "the model has no word vocabulary; the transcript is not used");
 
-  rep.result = generate_from_audio(model, samples_16k, g);
+  if (pm.is_baseline()) {
+    BaselineModel model = pm.baseline.model;  // a handle to the same module
+    rep.result = generate_baseline_from_audio(model, samples_16k, g);
+  } else {
+    HA2GModel model = pm.loaded.model;
+    rep.result = generate_from_audio(model, samples_16k, g);
+  }
   const GenerateResult& r = rep.result;
 
   Motion m = motion_from_normalized(r.normalized, sk, double(cfg.motion_resampling_framerate), opt.bone_lengths);
@@ -176,13 +193,14 @@ PipelineReport run_pipeline(const PipelineModel& pm, const std::vector<float>& s
     if (cj.contains("quirks")) quirks = cj["quirks"];
   }
   m.info["model"] = {{"file", model_path},
-                     {"hint", lm.info.hint},
+                     {"hint", info.hint},
+                     {"method", method_name(cfg.model)},
                      {"name", cfg.name},
                      {"dataset", cfg.dataset},
                      {"hidden_size", cfg.hidden_size},
                      {"n_layers", cfg.n_layers}};
   m.info["settings"] = {{"speaker", r.speaker},
-                        {"speaker_name", r.speaker < int64_t(lm.info.speakers.size()) ? lm.info.speakers[size_t(r.speaker)] : ""},
+                        {"speaker_name", r.speaker < int64_t(info.speakers.size()) ? info.speakers[size_t(r.speaker)] : ""},
                         {"seed", opt.seed},
                         {"seed_poses", opt.seed_poses_path},
                         {"n_chunks", r.plan.n_chunks},
@@ -221,7 +239,9 @@ std::string write_pipeline_output(const std::string& format, const std::string& 
     v.codec = opt.codec;
     // samples_16k is at the models' front-end rate (MelOptions' default, 16 kHz).
     if (opt.side_by_side.video.empty()) {
-      render_video(path, {&m}, {"HA2G"}, MelOptions{}.sample_rate,
+      const std::string label = m.info.contains("model") && m.info["model"].contains("method")
+                                    ? m.info["model"]["method"].get<std::string>() : "HA2G";
+      render_video(path, {&m}, {label}, MelOptions{}.sample_rate,
                    audio_from_buffer(samples_16k.data(), int64_t(samples_16k.size())), d, v, opt.progress);
     } else {
       SideBySideOptions so;

@@ -53,10 +53,16 @@ PipelineReport run_pipeline(const std::vector<float>& samples_16k, const std::ve
 
 // A model loaded once and reused for many runs (the server shares one between its workers: generation
 // only reads it). `path` empty = default_model_path().
+// The file may hold HA2G or any baseline (model_file_kind); both generate with the same chunking and outputs.
 struct PipelineModel {
   std::string path;
   std::string device = "cpu";
-  LoadedModel loaded;  // eval mode, on `device`
+  LoadedModel loaded;       // HA2G, eval mode, on `device` (model undefined when the file holds a baseline)
+  LoadedBaseline baseline;  // a baseline, eval mode, on `device` (model undefined for HA2G)
+  bool is_baseline() const { return bool(baseline.model); }
+  const ModelConfig& config() const { return is_baseline() ? baseline.config : loaded.config; }
+  const ModelFileInfo& info() const { return is_baseline() ? baseline.info : loaded.info; }
+  int64_t n_parameters() const;
 };
 PipelineModel load_pipeline_model(const std::string& path, const std::string& device = "cpu");
 

@@ -88,7 +88,7 @@ torch::Tensor BaselineModelImpl::generate(const BaselineInputs& in, const torch:
   const auto seed = in.poses.slice(1, 0, cfg_.n_pre_poses);
   switch (cfg_.model) {
     case ModelKind::kSeq2Seq: {
-      auto w = word_sequences(in.words);
+      const WordSequences w = in.seq.text.defined() ? in.seq : word_sequences(in.words);
       auto order = w.order.to(in.poses.device());
       auto out = seq2seq->forward(w.text.to(in.poses.device()), w.lengths, in.poses.index_select(0, order)).poses;
       return torch::empty_like(out).index_copy_(0, order, out);  // back to batch order
@@ -112,6 +112,25 @@ torch::Tensor BaselineModelImpl::generate(const BaselineInputs& in, const torch:
       break;
   }
   fail("baseline", "not a baseline kind");
+}
+
+const char* method_name(ModelKind k) {
+  switch (k) {
+    case ModelKind::kHierarchy: return "HA2G";
+    case ModelKind::kSeq2Seq: return "Seq2Seq";
+    case ModelKind::kSpeech2Gesture: return "Speech2Gesture";
+    case ModelKind::kJointEmbedding: return "Joint Embedding";
+    case ModelKind::kMultimodalContext: return "Trimodal";
+  }
+  return "?";
+}
+
+torch::Tensor draw_baseline_eps(const ModelConfig& cfg, int64_t B, torch::Generator& gen) {
+  if (cfg.model == ModelKind::kJointEmbedding)
+    return torch::randn({B, 32}, gen, torch::kFloat32);  // the ContextEncoder's 32-d z
+  if (cfg.model == ModelKind::kMultimodalContext && cfg.z_type != ZType::kNone)
+    return torch::randn({B, cfg.z_size}, gen, torch::kFloat32);
+  return {};
 }
 
 }  // namespace ha2g

@@ -12,15 +12,6 @@
 
 namespace ha2g {
 
-// The inputs of one batch of windows; each kind reads only what it uses (docs/baselines.md).
-struct BaselineInputs {
-  torch::Tensor spec;    // (B, 128, 70) log-mel dB (speech2gesture)
-  torch::Tensor audio;   // (B, 36267) 16 kHz waveform (joint_embedding, multimodal_context)
-  torch::Tensor words;   // (B, 34) int64 frame word slots (seq2seq derives its word sequences from them)
-  torch::Tensor vid;     // (B,) int64 speakers (multimodal_context)
-  torch::Tensor poses;   // (B, 34, D) normalized: frames < n_pre_poses seed the generator (the rest is not read)
-};
-
 // Seq2Seq's word sequences from frame word slots (the published in_text: [SOS, words, EOS] zero-padded):
 // each run of equal non-PAD slots is one word; rows sorted by length, longest first, as pack_padded_sequence
 // requires. `order` maps sorted row i to batch row order[i].
@@ -28,6 +19,18 @@ struct WordSequences {
   torch::Tensor text, lengths, order;
 };
 WordSequences word_sequences(const torch::Tensor& slots);
+
+// The inputs of one batch of windows; each kind reads only what it uses (docs/baselines.md).
+struct BaselineInputs {
+  torch::Tensor spec;    // (B, 128, 70) log-mel dB (speech2gesture)
+  torch::Tensor audio;   // (B, 36267) 16 kHz waveform (joint_embedding, multimodal_context)
+  torch::Tensor words;   // (B, 34) int64 frame word slots (seq2seq derives its word sequences from them)
+  torch::Tensor vid;     // (B,) int64 speakers (multimodal_context)
+  torch::Tensor poses;   // (B, 34, D) normalized: frames < n_pre_poses seed the generator (the rest is not read)
+  // seq2seq: the word sequences themselves (long-audio generation gives every word of the chunk, as the
+  // published synthesize.py does); `text` undefined = derived from `words` (word_sequences).
+  WordSequences seq;
+};
 
 struct BaselineModelImpl : torch::nn::Module {
   // Error when cfg.model is hierarchy (that is HA2GModel) or the config is invalid.
@@ -51,5 +54,12 @@ struct BaselineModelImpl : torch::nn::Module {
   ModelConfig cfg_;
 };
 TORCH_MODULE(BaselineModel);
+
+// The method's name in tables, videos and gestures.json: HA2G, Seq2Seq, Speech2Gesture, Joint Embedding, Trimodal.
+const char* method_name(ModelKind k);
+
+// The VAE epsilon of `B` windows for BaselineModelImpl::generate, drawn from `gen`: (B, 32) for the joint
+// embedding's context z, (B, z_size) for Trimodal's speaker z; undefined for the kinds without one.
+torch::Tensor draw_baseline_eps(const ModelConfig& cfg, int64_t B, torch::Generator& gen);
 
 }  // namespace ha2g

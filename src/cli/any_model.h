@@ -30,16 +30,4 @@ inline AnyModel load_any_model(const std::string& path, torch::Device dev) {
   return m;
 }
 
-// The method's name in tables: HA2G, Seq2Seq, Speech2Gesture, Joint Embedding, Trimodal.
-inline const char* method_name(ModelKind k) {
-  switch (k) {
-    case ModelKind::kHierarchy: return "HA2G";
-    case ModelKind::kSeq2Seq: return "Seq2Seq";
-    case ModelKind::kSpeech2Gesture: return "Speech2Gesture";
-    case ModelKind::kJointEmbedding: return "Joint Embedding";
-    case ModelKind::kMultimodalContext: return "Trimodal";
-  }
-  return "?";
-}
-
 }  // namespace ha2g::cli

@@ -192,12 +192,8 @@ torch::Tensor generate_baseline_eval_batch(BaselineModel& model, const data::Bat
   BaselineInputs in = baseline_inputs(b, device);
   if (cfg.model == ModelKind::kMultimodalContext && cfg.z_type == ZType::kSpeaker)
     in.vid = eval_speakers(cfg, B, speaker, gen).to(device);
-  torch::Tensor eps;
-  if (cfg.model == ModelKind::kJointEmbedding)
-    eps = torch::randn({B, 32}, gen, torch::kFloat32).to(device);  // the ContextEncoder's 32-d z
-  else if (cfg.model == ModelKind::kMultimodalContext && cfg.z_type != ZType::kNone)
-    eps = torch::randn({B, cfg.z_size}, gen, torch::kFloat32).to(device);
-  return model->generate(in, eps);
+  torch::Tensor eps = draw_baseline_eps(cfg, B, gen);
+  return model->generate(in, eps.defined() ? eps.to(device) : eps);
 }
 
 EvalReport evaluate(HA2GModel& model, MotionAE& ae, std::shared_ptr<const data::Dataset> ds,

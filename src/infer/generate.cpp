@@ -101,30 +101,8 @@ std::function<int64_t(const std::string&)> make_word_index(const std::vector<std
   };
 }
 
-GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& spec, int64_t n_samples,
-                                         int sample_rate, const GenerateOptions& opt,
-                                         const std::function<void(const ChunkTrace&)>& trace) {
-  const auto t_begin = std::chrono::steady_clock::now();
-  const ModelConfig& cfg = model->config();
-  const int L = model->n_levels();
-  const int64_t n_poses = cfg.n_poses, n_pre = cfg.n_pre_poses, P = cfg.pose_dim;
-  require(spec.defined() && spec.dim() == 2 && spec.size(0) == cfg.n_mels && spec.size(1) > 0, "spectrogram",
-          "expected (" + std::to_string(cfg.n_mels) + ", T), got " +
-              (spec.defined() ? shape_str(spec.sizes().vec()) : std::string("nothing")));
-  require(!model->is_training(), "generate", "the model must be in eval mode");
-  const torch::Device dev = model->parameters().empty() ? torch::Device(torch::kCPU) : model->parameters()[0].device();
-
-  ChunkGeometry geo = chunk_geometry(cfg, model_mel_options(cfg));
-  geo.sample_rate = sample_rate;
-  GenerateResult res;
-  res.plan = plan_chunks(n_samples, geo, opt.quirks.spec_slice_bins_quirk);
-  res.audio_seconds = double(n_samples) / sample_rate;
-  const ChunkPlan& plan = res.plan;
-
-  // Random state: one generator for the speaker draw and every ε, so --seed reproduces a run.
-  std::mt19937_64 rng(opt.seed);
-  torch::Generator gen = at::detail::createCPUGenerator(opt.seed);
-  const int64_t n_spk = std::max<int64_t>(cfg.n_speakers, 1);
+int64_t resolve_generation_speaker(const GenerateOptions& opt, int64_t n_speakers, std::mt19937_64& rng) {
+  const int64_t n_spk = std::max<int64_t>(n_speakers, 1);
   int64_t speaker = opt.speaker;
   if (speaker < 0 || (speaker == 0 && opt.quirks.speaker0_random)) {
     const int64_t lo = opt.quirks.speaker0_random ? 0 : std::min<int64_t>(1, n_spk - 1);
@@ -133,13 +111,12 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
   require(speaker < n_spk, "--speaker",
           "speaker id " + std::to_string(speaker) + " is out of range (the model has " + std::to_string(n_spk) +
               " speaker rows, ids 0.." + std::to_string(n_spk - 1) + ")");
-  res.speaker = speaker;
+  return speaker;
+}
 
-  if (opt.eps.defined())
-    require(opt.eps.dim() == 4 && opt.eps.size(0) >= plan.n_chunks && opt.eps.size(1) == L &&
-                opt.eps.size(3) == cfg.z_size,
-            "eps", "expected (n_chunks, levels, 1, z_size), got " + shape_str(opt.eps.sizes().vec()));
-
+torch::Tensor run_chunk_loop(const ChunkPlan& plan, const ChunkLoop& loop, int64_t speaker, const GenerateOptions& opt) {
+  const int64_t n_poses = loop.n_poses, n_pre = loop.n_pre, P = loop.pose_dim;
+  require(n_poses > n_pre && n_pre >= 0 && P > 0 && bool(loop.forward), "chunk loop", "invalid chunk layout");
   torch::Tensor seed = torch::zeros({1, n_pre, P});
   if (opt.seed_poses.defined()) {
     require(opt.seed_poses.dim() == 2 && opt.seed_poses.size(0) >= n_pre && opt.seed_poses.size(1) == P,
@@ -152,74 +129,14 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
   torch::Tensor result = torch::zeros({plan.total_frames, P}, torch::kFloat32);
   {
     torch::InferenceMode guard;
-    torch::Tensor spec_cpu = spec.to(torch::kCPU, torch::kFloat32).contiguous();
-    const int64_t T = spec_cpu.size(1), S = cfg.spec_frames;
-    const float silence = spec_cpu.min().item<float>();
-    torch::Tensor vid = torch::full({1}, speaker, torch::kInt64).to(dev);
-    WindowPolicy policy;
-    policy.generator = &gen;
-    policy.quirks = &opt.quirks;
     Progress bar("generate", plan.n_chunks, opt.progress);
     // Frames [0, emitted) went to opt.on_frames; the output ends at `limit` once trimmed.
     const int64_t limit = opt.trim_to_audio ? plan.audio_frames : plan.total_frames;
     int64_t emitted = 0;
-
-    // The audio encoder and every level's text encoder do not depend on earlier chunks: they run for a group
-    // of chunks in one batch (encode_window_audio, text_encoder; at batch 1 the six text encoders took
-    // a third of a chunk's time), and each chunk's window gets its rows. The cascade then runs chunk by chunk
-    // (a chunk's seed poses are the previous chunk's output). The first group is a single chunk so that
-    // the first frames come out early; later groups are bounded so memory does not grow with the input.
-    int64_t g0 = 0, g1 = 0;
-    WindowAudio group_audio;
-    torch::Tensor group_text;
-    std::vector<torch::Tensor> group_text_feat;  // per level (G, n_poses, feat_size)
-    const bool uses_text = cfg.input_context == InputContext::kBoth || cfg.input_context == InputContext::kText;
     for (int64_t i = 0; i < plan.n_chunks; ++i) {
-      if (i == g1) {
-        g0 = i;
-        g1 = std::min(plan.n_chunks, i + (i == 0 ? int64_t(1) : kChunkBatch));
-        const int64_t G = g1 - g0;
-        torch::Tensor slices = torch::full({G, cfg.n_mels, S}, silence, torch::kFloat32);
-        std::vector<int64_t> slots_all;
-        slots_all.reserve(size_t(G * n_poses));
-        for (int64_t c = g0; c < g1; ++c) {
-          // 70-frame slice; past the end of the input it is padded with silence (the spectrogram's floor).
-          const int64_t c0 = plan.spec_start[size_t(c)];
-          const int64_t avail = std::clamp<int64_t>(T - c0, 0, S);
-          if (avail > 0) slices[c - g0].narrow(1, 0, avail).copy_(spec_cpu.narrow(1, c0, avail));
-          std::vector<int64_t> slots(size_t(n_poses), 0);
-          if (!opt.words.empty() && opt.word_index) slots = chunk_word_slots(opt.words, opt.word_index, c, geo);
-          slots_all.insert(slots_all.end(), slots.begin(), slots.end());
-        }
-        group_text = torch::tensor(slots_all, torch::kInt64).view({G, n_poses});
-        group_audio = encode_window_audio(model, slices.to(dev), vid.repeat({G}));
-        group_text_feat.clear();
-        if (uses_text)
-          for (int k = 0; k < L; ++k) group_text_feat.push_back(model->generator(k)->text_encoder(group_text.to(dev)));
-      }
-      const int64_t s0 = plan.spec_start[size_t(i)];
-      torch::Tensor text = group_text.narrow(0, i - g0, 1);
-
-      WindowInputs in;
-      in.audio = chunk_rows(group_audio, i - g0);
-      in.text = text.to(dev);
-      for (const auto& f : group_text_feat) in.text_feat.push_back(f.narrow(0, i - g0, 1));
-      in.vid = vid;
-      in.seed = seed.to(dev);
-      if (opt.eps.defined() && cfg.z_type != ZType::kNone)
-        for (int k = 0; k < L; ++k) in.eps.push_back(opt.eps[i][k].reshape({1, cfg.z_size}).to(dev, torch::kFloat32));
-      WindowOutput w = forward_window(model, in, policy);
-      const CascadeOutput& out = w.cascade;
-      torch::Tensor o = w.final_out()[0].to(torch::kCPU, torch::kFloat32);  // (n_poses, P)
-
-      if (trace) {
-        ChunkTrace ct;
-        ct.index = i;
-        ct.spec_start = s0;
-        ct.text = text;
-        ct.out = &out;
-        trace(ct);
-      }
+      torch::Tensor o = loop.forward(i, seed).to(torch::kCPU, torch::kFloat32);
+      require(o.dim() == 2 && o.size(0) == n_poses && o.size(1) == P, "chunk loop",
+              "a chunk's forward returned " + shape_str(o.sizes().vec()));
       // Seeds of the next chunk: the last n_pre raw frames of this one (before any blending).
       seed = o.slice(0, n_poses - n_pre, n_poses).unsqueeze(0).clone();
       const int64_t base = i * (n_poses - n_pre);
@@ -235,6 +152,7 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
       } else {
         result.narrow(0, 0, n_poses).copy_(o);
       }
+      if (loop.after_chunk) loop.after_chunk(result, i);
       if (opt.on_frames) {
         // Everything before this chunk's last n_pre frames is final (the next chunk blends those).
         const bool last = i + 1 == plan.n_chunks;
@@ -258,16 +176,114 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
     }
     bar.finish();
   }  // InferenceMode
-  res.normalized = opt.trim_to_audio ? result.narrow(0, 0, plan.audio_frames).clone() : result;
+  return opt.trim_to_audio ? result.narrow(0, 0, plan.audio_frames).clone() : result;
+}
+
+GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& spec, int64_t n_samples,
+                                         int sample_rate, const GenerateOptions& opt,
+                                         const std::function<void(const ChunkTrace&)>& trace) {
+  const auto t_begin = std::chrono::steady_clock::now();
+  const ModelConfig& cfg = model->config();
+  const int L = model->n_levels();
+  const int64_t n_poses = cfg.n_poses;
+  require(spec.defined() && spec.dim() == 2 && spec.size(0) == cfg.n_mels && spec.size(1) > 0, "spectrogram",
+          "expected (" + std::to_string(cfg.n_mels) + ", T), got " +
+              (spec.defined() ? shape_str(spec.sizes().vec()) : std::string("nothing")));
+  require(!model->is_training(), "generate", "the model must be in eval mode");
+  const torch::Device dev = model->parameters().empty() ? torch::Device(torch::kCPU) : model->parameters()[0].device();
+
+  ChunkGeometry geo = chunk_geometry(cfg, model_mel_options(cfg));
+  geo.sample_rate = sample_rate;
+  GenerateResult res;
+  res.plan = plan_chunks(n_samples, geo, opt.quirks.spec_slice_bins_quirk);
+  res.audio_seconds = double(n_samples) / sample_rate;
+  const ChunkPlan& plan = res.plan;
+
+  // Random state: one generator for the speaker draw and every ε, so --seed reproduces a run.
+  std::mt19937_64 rng(opt.seed);
+  torch::Generator gen = at::detail::createCPUGenerator(opt.seed);
+  const int64_t speaker = resolve_generation_speaker(opt, cfg.n_speakers, rng);
+  res.speaker = speaker;
+
+  if (opt.eps.defined())
+    require(opt.eps.dim() == 4 && opt.eps.size(0) >= plan.n_chunks && opt.eps.size(1) == L &&
+                opt.eps.size(3) == cfg.z_size,
+            "eps", "expected (n_chunks, levels, 1, z_size), got " + shape_str(opt.eps.sizes().vec()));
+
+  torch::Tensor spec_cpu = spec.to(torch::kCPU, torch::kFloat32).contiguous();
+  const int64_t T = spec_cpu.size(1), S = cfg.spec_frames;
+  const float silence = spec_cpu.min().item<float>();
+  torch::Tensor vid = torch::full({1}, speaker, torch::kInt64).to(dev);
+  WindowPolicy policy;
+  policy.generator = &gen;
+  policy.quirks = &opt.quirks;
+
+  // The audio encoder and every level's text encoder do not depend on earlier chunks: they run for a group
+  // of chunks in one batch (encode_window_audio, text_encoder; at batch 1 the six text encoders took
+  // a third of a chunk's time), and each chunk's window gets its rows. The cascade then runs chunk by chunk
+  // (a chunk's seed poses are the previous chunk's output). The first group is a single chunk so that
+  // the first frames come out early; later groups are bounded so memory does not grow with the input.
+  int64_t g0 = 0, g1 = 0;
+  WindowAudio group_audio;
+  torch::Tensor group_text;
+  std::vector<torch::Tensor> group_text_feat;  // per level (G, n_poses, feat_size)
+  const bool uses_text = cfg.input_context == InputContext::kBoth || cfg.input_context == InputContext::kText;
+  ChunkLoop loop;
+  loop.n_poses = n_poses;
+  loop.n_pre = cfg.n_pre_poses;
+  loop.pose_dim = cfg.pose_dim;
+  loop.forward = [&](int64_t i, const torch::Tensor& seed) {
+    if (i == g1) {
+      g0 = i;
+      g1 = std::min(plan.n_chunks, i + (i == 0 ? int64_t(1) : kChunkBatch));
+      const int64_t G = g1 - g0;
+      torch::Tensor slices = torch::full({G, cfg.n_mels, S}, silence, torch::kFloat32);
+      std::vector<int64_t> slots_all;
+      slots_all.reserve(size_t(G * n_poses));
+      for (int64_t c = g0; c < g1; ++c) {
+        // 70-frame slice; past the end of the input it is padded with silence (the spectrogram's floor).
+        const int64_t c0 = plan.spec_start[size_t(c)];
+        const int64_t avail = std::clamp<int64_t>(T - c0, 0, S);
+        if (avail > 0) slices[c - g0].narrow(1, 0, avail).copy_(spec_cpu.narrow(1, c0, avail));
+        std::vector<int64_t> slots(size_t(n_poses), 0);
+        if (!opt.words.empty() && opt.word_index) slots = chunk_word_slots(opt.words, opt.word_index, c, geo);
+        slots_all.insert(slots_all.end(), slots.begin(), slots.end());
+      }
+      group_text = torch::tensor(slots_all, torch::kInt64).view({G, n_poses});
+      group_audio = encode_window_audio(model, slices.to(dev), vid.repeat({G}));
+      group_text_feat.clear();
+      if (uses_text)
+        for (int k = 0; k < L; ++k) group_text_feat.push_back(model->generator(k)->text_encoder(group_text.to(dev)));
+    }
+    torch::Tensor text = group_text.narrow(0, i - g0, 1);
+    WindowInputs in;
+    in.audio = chunk_rows(group_audio, i - g0);
+    in.text = text.to(dev);
+    for (const auto& f : group_text_feat) in.text_feat.push_back(f.narrow(0, i - g0, 1));
+    in.vid = vid;
+    in.seed = seed.to(dev);
+    if (opt.eps.defined() && cfg.z_type != ZType::kNone)
+      for (int k = 0; k < L; ++k) in.eps.push_back(opt.eps[i][k].reshape({1, cfg.z_size}).to(dev, torch::kFloat32));
+    WindowOutput w = forward_window(model, in, policy);
+    if (trace) {
+      ChunkTrace ct;
+      ct.index = i;
+      ct.spec_start = plan.spec_start[size_t(i)];
+      ct.text = text;
+      ct.out = &w.cascade;
+      trace(ct);
+    }
+    return w.final_out()[0];  // (n_poses, P)
+  };
+  res.normalized = run_chunk_loop(plan, loop, speaker, opt);
   res.compute_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_begin).count();
   return res;
 }
 
-GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& samples_16k,
-                                   const GenerateOptions& opt) {
+GenerateResult generate_padded(const ModelConfig& cfg, const std::vector<float>& samples_16k, const GenerateOptions& opt,
+                               const PaddedGenerate& run) {
   const auto t_begin = std::chrono::steady_clock::now();
   require(!samples_16k.empty(), "audio", "no samples");
-  const ModelConfig& cfg = model->config();
   // Shorter input is padded with silence to just under one chunk (34/15 s → 36266 samples: still one chunk
   // by the published count, and its spectrogram has the 70 frames of a slice).
   const MelOptions mo = model_mel_options(cfg);
@@ -275,21 +291,20 @@ GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& s
   const int64_t min_samples = std::max<int64_t>(int64_t(std::floor(chunk_geometry(cfg, mo).unit_time() * kRate)),
                                                 (cfg.spec_frames - 1) * mo.hop_length);
   const int64_t n_real = int64_t(samples_16k.size());
-  torch::Tensor spec;
+  std::vector<float> padded;
+  const float* x = samples_16k.data();
   int64_t n = n_real;
   if (n_real < min_samples) {
-    std::vector<float> padded(samples_16k);
+    padded = samples_16k;
     padded.resize(size_t(min_samples), 0.f);
     n = min_samples;
-    spec = log_mel_db_blockwise(padded.data(), n, mo);
-  } else {
-    spec = log_mel_db_blockwise(samples_16k.data(), n, mo);
+    x = padded.data();
   }
   GenerateOptions o = opt;
   const double fps = double(cfg.motion_resampling_framerate);
   const int64_t real_frames = std::max<int64_t>(1, int64_t(std::ceil(double(n_real) / kRate * fps - 1e-9)));
   if (opt.on_frames && opt.trim_to_audio) {
-    // Padded short input: the spectrogram pass trims to the padded length; cut the blocks to the real one.
+    // Padded short input: the chunk loop trims to the padded length; cut the blocks to the real one.
     o.on_frames = [&opt, real_frames](const FrameBlock& b) {
       if (b.first >= real_frames) return;
       FrameBlock c = b;
@@ -299,7 +314,7 @@ GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& s
       opt.on_frames(c);
     };
   }
-  GenerateResult r = generate_from_spectrogram(model, spec, n, kRate, o);
+  GenerateResult r = run(x, n, o);
   r.audio_seconds = double(n_real) / kRate;
   if (opt.trim_to_audio) {
     const int64_t frames = std::min(real_frames, r.normalized.size(0));
@@ -308,6 +323,15 @@ GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& s
   }
   r.compute_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_begin).count();
   return r;
+}
+
+GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& samples_16k,
+                                   const GenerateOptions& opt) {
+  const ModelConfig& cfg = model->config();
+  return generate_padded(cfg, samples_16k, opt, [&](const float* x, int64_t n, const GenerateOptions& o) {
+    const MelOptions mo = model_mel_options(cfg);
+    return generate_from_spectrogram(model, log_mel_db_blockwise(x, n, mo), n, mo.sample_rate, o);
+  });
 }
 
 }  // namespace ha2g

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <functional>
 #include <optional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -108,6 +109,32 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
 // (float32 audio, as published inference) and generates.
 GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& samples_16k,
                                    const GenerateOptions& opt);
+
+// The chunk loop shared by HA2G and the baselines (one implementation of the seeds, the cross-fade, the
+// streamed FrameBlocks and the trimming): `forward(chunk, seed)` generates chunk `chunk` (0-based, in
+// order) from its seed poses (1, n_pre, P) CPU float32 (the first chunk's: opt.seed_poses or zeros, the
+// others': the previous chunk's last n_pre raw frames) and returns its (n_poses, P) frames. `after_chunk`
+// (optional) sees the whole (total_frames, P) output once chunk `chunk` is in it, before its frames are
+// handed to opt.on_frames; it may change frames from chunk·(n_poses − n_pre) on only (the earlier ones are
+// final). Runs under InferenceMode; returns the output trimmed as opt.trim_to_audio says.
+struct ChunkLoop {
+  int64_t n_poses = 0, n_pre = 0, pose_dim = 0;
+  std::function<torch::Tensor(int64_t chunk, const torch::Tensor& seed)> forward;
+  std::function<void(torch::Tensor& result, int64_t chunk)> after_chunk;
+};
+torch::Tensor run_chunk_loop(const ChunkPlan& plan, const ChunkLoop& loop, int64_t speaker, const GenerateOptions& opt);
+
+// The speaker of a generation: opt.speaker, or a draw from `rng` when it asks for a random one (see
+// GenerateOptions::speaker); Error when out of range for `n_speakers` rows.
+int64_t resolve_generation_speaker(const GenerateOptions& opt, int64_t n_speakers, std::mt19937_64& rng);
+
+// From mono samples at the models' 16 kHz: pads input shorter than one chunk with silence (34/15 s → 36266
+// samples: still one chunk by the published count, and its spectrogram has a slice's frames), runs
+// `run(samples, n, opt')` on the (padded) input, then trims the result and opt.on_frames' blocks to the real
+// length. What generate_from_audio does for HA2G and generate_baseline_from_audio for the baselines.
+using PaddedGenerate = std::function<GenerateResult(const float* samples, int64_t n, const GenerateOptions& o)>;
+GenerateResult generate_padded(const ModelConfig& cfg, const std::vector<float>& samples_16k, const GenerateOptions& opt,
+                               const PaddedGenerate& run);
 
 // Vocabulary lookup for GenerateOptions::word_index: index in `words` or UNK (3); PAD (0) without a vocabulary.
 std::function<int64_t(const std::string&)> make_word_index(const std::vector<std::string>& words);

@@ -156,10 +156,9 @@ std::string base64(const std::string& bytes) {
 
 // The model as clients need it: config, sizes, skeleton (joints, bones, levels, rest pose), speakers.
 nlohmann::json describe_model(const PipelineModel& pm, int64_t max_upload_mb, double max_seconds) {
-  const ModelConfig& cfg = pm.loaded.config;
+  const ModelConfig& cfg = pm.config();
   const Skeleton& sk = config_skeleton(cfg);
-  int64_t n_params = 0;
-  for (const auto& t : pm.loaded.model->parameters()) n_params += t.numel();
+  const int64_t n_params = pm.n_parameters();
   std::error_code ec;
   const auto bytes = fs::file_size(pm.path, ec);
   nlohmann::json bones = nlohmann::json::array();
@@ -171,7 +170,8 @@ nlohmann::json describe_model(const PipelineModel& pm, int64_t max_upload_mb, do
   return {{"name", cfg.name},
           {"file", fs::path(pm.path).filename().string()},
           {"file_bytes", ec ? 0 : uint64_t(bytes)},
-          {"hint", pm.loaded.info.hint},
+          {"hint", pm.info().hint},
+          {"method", method_name(cfg.model)},
           {"dataset", cfg.dataset},
           {"parameters", n_params},
           {"device", pm.device},
@@ -187,8 +187,8 @@ nlohmann::json describe_model(const PipelineModel& pm, int64_t max_upload_mb, do
                         {"levels", sk.level_bones},
                         {"rest_pose", nlohmann::json::parse(rest_json.str())}}},
           {"n_speakers", cfg.n_speakers},
-          {"speakers", pm.loaded.info.speakers},
-          {"vocabulary_size", pm.loaded.info.words.size()},
+          {"speakers", pm.info().speakers},
+          {"vocabulary_size", pm.info().words.size()},
           {"formats", {"json", "npy", "bvh", "mp4"}},
           {"limits", {{"max_upload_mb", max_upload_mb}, {"max_seconds", max_seconds}}},
           {"config", config_to_json(cfg)}};
@@ -315,7 +315,7 @@ std::string GestureServer::Impl::encode(const Job& job, const std::string& type,
 nlohmann::ordered_json GestureServer::Impl::start_message(const Job& job, const FrameBlock& b) const {
   nlohmann::ordered_json j = {{"type", "start"},
                       {"id", job.result->id},
-                      {"fps", model.loaded.config.motion_resampling_framerate},
+                      {"fps", model.config().motion_resampling_framerate},
                       {"n_frames", b.total_frames},
                       {"n_chunks", b.n_chunks},
                       {"speaker", b.speaker},
@@ -327,7 +327,7 @@ nlohmann::ordered_json GestureServer::Impl::start_message(const Job& job, const 
 }
 
 std::string GestureServer::Impl::frames_message(const Job& job, const FrameBlock& b) const {
-  Motion m = motion_from_normalized(b.normalized, *skeleton, double(model.loaded.config.motion_resampling_framerate),
+  Motion m = motion_from_normalized(b.normalized, *skeleton, double(model.config().motion_resampling_framerate),
                                     parse_bone_lengths(job.params.bone_lengths));
   std::ostringstream os;
   os << "{\"type\":\"frames\",\"chunk\":" << b.chunk << ",\"n_chunks\":" << b.n_chunks << ",\"start\":" << b.first
@@ -436,7 +436,7 @@ void GestureServer::Impl::run_job(const std::shared_ptr<Job>& job) {
     nlohmann::ordered_json done = {{"type", "done"},
                            {"id", r.id},
                            {"n_frames", rep.result.normalized.size(0)},
-                           {"fps", model.loaded.config.motion_resampling_framerate},
+                           {"fps", model.config().motion_resampling_framerate},
                            {"audio_seconds", rep.result.audio_seconds},
                            {"generate_seconds", rep.result.compute_seconds},
                            {"compute_seconds", compute},
@@ -826,7 +826,7 @@ GestureServer::GestureServer(const ServeOptions& o) : impl_(std::make_unique<Imp
   require(o.read_timeout_s >= 1 && o.upload_timeout_s >= 1, "--read-timeout", "timeouts must be ≥ 1 s");
   use_all_cores(o.threads);
   s.model = load_pipeline_model(o.model_path, o.device);
-  s.skeleton = &config_skeleton(s.model.loaded.config);
+  s.skeleton = &config_skeleton(s.model.config());
   s.model_json = describe_model(s.model, o.max_upload_mb, o.max_seconds);
   s.assets = load_assets(o.web_dir, o.three_dir);
   std::string parent = o.temp_dir;
@@ -882,7 +882,7 @@ std::string GestureServer::describe() const {
   const Impl& s = *impl_;
   char b[512];
   std::snprintf(b, sizeof b, "model %s (%s), %d worker%s, queue %zu, uploads ≤ %lld MB, speech ≤ %.0f s%s%s",
-                s.model.path.c_str(), s.model.loaded.config.name.c_str(), s.opt.workers, s.opt.workers == 1 ? "" : "s",
+                s.model.path.c_str(), s.model.config().name.c_str(), s.opt.workers, s.opt.workers == 1 ? "" : "s",
                 s.opt.queue, (long long)s.opt.max_upload_mb, s.opt.max_seconds,
                 s.opt.token.empty() ? "" : ", token required", s.assets.page_found() ? "" : ", NO PAGE (web files not found)");
   return b;

@@ -510,7 +510,7 @@ std::vector<int64_t> frame_word_slots(const std::vector<Word>& words,
   require(std::isfinite(t0) && std::isfinite(t_end), "frame_word_slots", "window times must be finite");
   std::vector<int64_t> slots(size_t(n_frames), 0);  // PAD
   for (const Word& w : words) {
-    if (!(w.end > t0 && w.start < t_end)) continue;
+    if (!word_in_window(w, t0, t_end)) continue;
     double idx = std::max(0.0, std::floor((w.start - t0) / frame_duration));
     if (idx < double(n_frames)) slots[size_t(idx)] = index_of(w.word);
   }

@@ -59,6 +59,9 @@ void validate_words(const std::vector<Word>& words, const std::string& source);
 // words that end by t0 dropped, a start before t0 moved to 0.
 std::vector<Word> shift_words(const std::vector<Word>& words, double t0);
 
+// Whether `w` overlaps the window [t0, t_end) (the published get_words_in_time_range on sorted words).
+inline bool word_in_window(const Word& w, double t0, double t_end) { return w.end > t0 && w.start < t_end; }
+
 // Word slots for `n_frames` frames starting at t0 (DESIGN §5): PAD (0) everywhere, then for each word
 // overlapping [t0, t_end) in order, slot max(0, floor((start − t0) / frame_duration)) gets index_of(word)
 // when it is < n_frames (later words overwrite earlier ones). All arithmetic in double.
