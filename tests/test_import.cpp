@@ -5,6 +5,8 @@
 #include <zip.h>
 
 #include <cstring>
+#include <functional>
+#include <optional>
 #include <filesystem>
 #include <fstream>
 
@@ -387,29 +389,55 @@ const char* storage_name(torch::ScalarType t) {
   }
 }
 
-// Writes `sd` the way torch.save({'pose_dim':…, 'epoch':…, dict_name: state_dict}) lays it out.
-void save_like_torch(const std::string& path, const std::string& dict_name, const StateDict& sd, int64_t pose_dim) {
+// Writes `dicts` (name → state dict; std::nullopt = None) the way
+// torch.save({'pose_dim':…, 'epoch':…, <what `extra` pickles>, name: state_dict, …}) lays them out.
+void save_like_torch(const std::string& path, const std::vector<std::pair<std::string, std::optional<StateDict>>>& dicts,
+                     int64_t pose_dim, const std::function<void(P&)>& extra = {}) {
   P p;
-  p.op('}').mark().str("pose_dim").i(pose_dim).str("epoch").i(5).str(dict_name);
-  p.glob("collections", "OrderedDict").op(')').op('R').mark();
+  p.op('}').mark().str("pose_dim").i(pose_dim).str("epoch").i(5);
+  if (extra) extra(p);
   std::vector<std::pair<std::string, std::string>> files;
   int key = 0;
-  for (const auto& [name, t0] : sd) {
-    torch::Tensor t = t0.contiguous();
-    if (t.scalar_type() != torch::kFloat32 && t.scalar_type() != torch::kInt64) t = t.to(torch::kFloat64);
-    const std::string k = std::to_string(key++);
-    p.str(name).glob("torch._utils", "_rebuild_tensor_v2");
-    p.mark().mark().str("storage").glob("torch", storage_name(t.scalar_type())).str(k).str("cpu").i(t.numel()).tuple().op('Q');
-    p.i(0).mark();
-    for (int64_t s : t.sizes()) p.i(s);
-    p.tuple().mark();
-    for (int64_t s : t.strides()) p.i(s);
-    p.tuple().op('\x89').glob("collections", "OrderedDict").op(')').op('R').tuple().op('R');
-    files.push_back({"ae/data/" + k, std::string(static_cast<const char*>(t.data_ptr()), size_t(t.numel()) * t.element_size())});
+  for (const auto& [dict_name, sd] : dicts) {
+    p.str(dict_name);
+    if (!sd) {
+      p.op('N');
+      continue;
+    }
+    p.glob("collections", "OrderedDict").op(')').op('R').mark();
+    for (const auto& [name, t0] : *sd) {
+      torch::Tensor t = t0.contiguous();
+      if (t.scalar_type() != torch::kFloat32 && t.scalar_type() != torch::kInt64) t = t.to(torch::kFloat64);
+      const std::string k = std::to_string(key++);
+      p.str(name).glob("torch._utils", "_rebuild_tensor_v2");
+      p.mark().mark().str("storage").glob("torch", storage_name(t.scalar_type())).str(k).str("cpu").i(t.numel()).tuple().op('Q');
+      p.i(0).mark();
+      for (int64_t s : t.sizes()) p.i(s);
+      p.tuple().mark();
+      for (int64_t s : t.strides()) p.i(s);
+      p.tuple().op('\x89').glob("collections", "OrderedDict").op(')').op('R').tuple().op('R');
+      files.push_back({"ae/data/" + k, std::string(static_cast<const char*>(t.data_ptr()), size_t(t.numel()) * t.element_size())});
+    }
+    p.op('u');
   }
-  p.op('u').op('u');
+  p.op('u');
   files.push_back({"ae/data.pkl", p.done()});
   make_zip(files, path);
+}
+
+void save_like_torch(const std::string& path, const std::string& dict_name, const StateDict& sd, int64_t pose_dim) {
+  save_like_torch(path, {{dict_name, sd}}, pose_dim);
+}
+
+// A pickled model.vocab.Vocab of `words` (index = position), as the published training scripts save it.
+void pickle_vocab(P& p, const std::string& name, const std::vector<std::string>& words) {
+  p.glob("model.vocab", "Vocab").op(')').op('\x81').op('}').mark();
+  p.str("name").str(name).str("n_words").i(int64_t(words.size()));
+  p.str("word2index").op('}').mark();
+  for (size_t i = 0; i < words.size(); ++i) p.str(words[i]).i(int64_t(i));
+  p.op('u').str("index2word").op('}').mark();
+  for (size_t i = 0; i < words.size(); ++i) p.i(int64_t(i)).str(words[i]);
+  p.op('u').op('u').op('b');
 }
 
 }  // namespace
@@ -438,6 +466,66 @@ TEST(Import, FgdAutoencoderCheckpoint) {
   save_like_torch(dir + "/extra.bin", "gen_dict", sd, 126);
   EXPECT_THROW(convert::import_checkpoint(dir + "/extra.bin", dir + "/y.safetensors", {}), Error);
   EXPECT_FALSE(std::filesystem::exists(dir + "/y.safetensors"));
+}
+
+TEST(Import, BaselineCheckpointsOfEveryKind) {
+  const std::string dir = test::temp_dir("imp_baseline");
+  // Small sizes (the published literals are config keys with those defaults); the same numbers go into args.
+  const std::vector<std::pair<std::string, int64_t>> sizes = {
+      {"hidden_size", 8},        {"n_layers", 2},           {"s2g_width1", 4},        {"s2g_width2", 6},
+      {"s2g_width3", 8},         {"context_gru_hidden", 8}, {"decoder_gru_hidden", 8}, {"decoder_gru_layers", 2},
+      {"conv_dis_hidden", 8},    {"conv_dis_layers", 2}};
+  const std::vector<std::string> words = {"<pad>", "<sos>", "<eos>", "<unk>", "hello", "world", "a", "b"};
+  const std::vector<std::string> speakers = {"", "alice", "bob"};
+  for (const char* kind : {"seq2seq", "speech2gesture", "joint_embedding", "multimodal_context"}) {
+    nlohmann::json j = config_to_json(ModelConfig{});
+    for (const auto& [k, v] : sizes) j[k] = v;
+    j["model"] = kind;
+    j["pose_dim"] = 27;
+    j["dataset"] = "ted_gesture";
+    j["n_words"] = int64_t(words.size());
+    j["n_speakers"] = int64_t(speakers.size());
+    torch::manual_seed(4);
+    BaselineModel model(config_from_json(j, "test config"));
+    StateDict gen, dis;
+    for (const auto& [k, t] : state_dict(*model)) (k.rfind("gen.", 0) == 0 ? gen : dis)[k.substr(4)] = t;
+    auto write = [&](const std::string& path, const std::string& model_arg) {
+      std::optional<StateDict> d;
+      if (model->discriminator()) d = dis;  // the published dis_dict is None without a discriminator
+      save_like_torch(path, {{"gen_dict", gen}, {"dis_dict", d}}, 27, [&](P& p) {
+        p.str("args").glob("argparse", "Namespace").op(')').op('\x81').op('}').mark();
+        p.str("model").str(model_arg).str("name").str("tiny");
+        for (const auto& [k, v] : sizes) p.str(k).i(v);
+        p.op('u').op('b');
+        p.str("lang_model");
+        pickle_vocab(p, "words", words);
+        p.str("speaker_model");
+        pickle_vocab(p, "speakers", speakers);
+      });
+    };
+    const std::string in = dir + "/" + kind + ".bin", out = dir + "/" + kind + ".safetensors";
+    write(in, kind);
+    convert::ImportSummary s = convert::import_checkpoint(in, out, {});
+    EXPECT_EQ(s.kind, "baseline") << kind;
+    EXPECT_EQ(s.tensors, int64_t(gen.size() + (model->discriminator() ? dis.size() : 0))) << kind;
+    LoadedBaseline back = load_baseline_file(out);
+    EXPECT_EQ(back.config.model, model->config().model) << kind;
+    EXPECT_EQ(back.config.dataset, "ted_gesture");
+    EXPECT_EQ(back.info.words, words);
+    EXPECT_EQ(back.info.speakers[2], "bob");
+    StateDict want = state_dict(*model), got = state_dict(*back.model);
+    ASSERT_EQ(got.size(), want.size()) << kind;
+    for (const auto& [k, t] : want) EXPECT_TRUE(torch::equal(got.at(k), t)) << kind << " " << k;
+    // Refused, nothing written: --kind ha2g / ae for a baseline, and args.model saying HA2G.
+    for (const char* wrong : {"ha2g", "ae"}) {
+      convert::ImportOptions o;
+      o.kind = wrong;
+      EXPECT_THROW(convert::import_checkpoint(in, dir + "/no.safetensors", o), Error) << wrong;
+    }
+    write(dir + "/lies.bin", "hierarchy");
+    EXPECT_THROW(convert::import_checkpoint(dir + "/lies.bin", dir + "/no.safetensors", {}), Error);
+    EXPECT_FALSE(std::filesystem::exists(dir + "/no.safetensors"));
+  }
 }
 
 TEST(Import, OfficialCheckpointParity) {

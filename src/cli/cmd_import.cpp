@@ -10,11 +10,12 @@ namespace {
 
 Command cmd(
     "import",
-    {"FILE.bin --out MODEL.safetensors [--kind auto|ha2g|ae] [--info]",
+    {"FILE.bin --out MODEL.safetensors [--kind auto|ha2g|baseline|ae] [--info]",
      "published PyTorch checkpoint → our model file (restricted unpickler, nothing executed)",
      "ha2g import ted_expressive_hierarchy_checkpoint_best.bin --out ted_expressive.safetensors"},
     "Import a published checkpoint (ted_expressive_hierarchy_checkpoint_best.bin, ted_gesture_hierarchy_checkpoint_best.bin,\n"
-    "or the FGD autoencoder checkpoint_best.bin) into our model file, without Python. The pickle inside is read by a\n"
+    "a baseline's (seq2seq, speech2gesture, joint_embedding, multimodal_context: gen_dict + dis_dict, args.model) or the\n"
+    "FGD autoencoder checkpoint_best.bin) into our model file, without Python. The pickle inside is read by a\n"
     "restricted interpreter that never executes code. Defaults reproduce the published loader, including every level\n"
     "using the last level's word embedding (--own-embeddings keeps each level's). --info only lists the contents.",
     [](CLI::App& app) {
@@ -25,8 +26,8 @@ Command cmd(
       auto a = std::make_shared<Args>();
       app.add_option("checkpoint", a->in, "published .bin checkpoint (PyTorch zip)")->required();
       app.add_option("--out,-o", a->out, "output file (.safetensors): our model file, or FGD-net file for --kind ae");
-      app.add_option("--kind", a->kind, "auto | ha2g (generator checkpoint) | ae (FGD autoencoder)")
-          ->check(CLI::IsMember({"auto", "ha2g", "ae"}));
+      app.add_option("--kind", a->kind, "auto | ha2g (generator checkpoint) | baseline (a baseline's checkpoint) | ae (FGD autoencoder)")
+          ->check(CLI::IsMember({"auto", "ha2g", "baseline", "ae"}));
       app.add_flag("--info", a->info, "print what is inside (args, vocabularies, state dicts) and write nothing");
       app.add_flag("--tensors", a->tensors, "with --info: list every tensor (aliases marked)");
       app.add_flag("--own-embeddings", a->own_emb,
@@ -39,11 +40,14 @@ Command cmd(
           convert::PublishedCheckpoint ck = convert::read_published_checkpoint(a->in, /*load_data=*/false);
           std::fputs(convert::describe_published(ck, a->tensors).c_str(), stdout);
           std::string kind = convert::detect_kind(ck);
-          std::printf("  kind: %s\n", kind == "ae" ? "ae (FGD autoencoder)" : "ha2g (generator checkpoint)");
-          if (kind == "ha2g") {
+          std::printf("  kind: %s\n", kind == "ae"         ? "ae (FGD autoencoder)"
+                                       : kind == "baseline" ? "baseline (gen_dict + dis_dict)"
+                                                            : "ha2g (generator checkpoint)");
+          if (kind != "ae") {
             std::vector<std::string> unmapped;
             ModelConfig cfg = convert::config_from_published(ck, {}, &unmapped);
-            std::printf("  config: dataset %s, hidden_size %lld, n_layers %lld, n_words %lld, n_speakers %lld\n", cfg.dataset.c_str(),
+            std::printf("  config: model %s, dataset %s, hidden_size %lld, n_layers %lld, n_words %lld, n_speakers %lld\n",
+                        enum_name(cfg.model), cfg.dataset.c_str(),
                         (long long)cfg.hidden_size, (long long)cfg.n_layers, (long long)cfg.n_words, (long long)cfg.n_speakers);
             if (!unmapped.empty()) {
               std::printf("  args not used by our config:");

@@ -27,6 +27,7 @@ std::string our_prefix(const std::string& dict) {
   if (dict == "audio_dict") return "audio.";
   if (dict == "text_dict") return "text.";
   if (dict == "dis_dict") return "dis.";
+  if (dict == "gen_dict") return "gen.";  // a baseline's generator (BaselineModel's gen.*)
   return "";
 }
 
@@ -108,14 +109,52 @@ std::vector<double> vec_or_empty(const nlohmann::json& args, const char* key) {
   return v;
 }
 
+// The metadata of an imported model file (HA2G or baseline): vocabularies, mean pose, where it came from.
+ModelFileInfo model_file_info(const PublishedCheckpoint& ck, const std::string& in, nlohmann::json training,
+                              const ImportSummary& s) {
+  ModelFileInfo info;
+  info.hint = "imported from the published checkpoint " + std::filesystem::path(in).filename().string() + " (epoch " +
+              std::to_string(ck.epoch) + ")";
+  if (ck.lang.present) info.words = ck.lang.index2word;
+  if (ck.speaker.present) info.speakers = ck.speaker.index2word;
+  // Published Vocab objects leave unused rows without a name (speaker row 0); name them so lists stay aligned.
+  for (size_t i = 0; i < info.words.size(); ++i)
+    if (info.words[i].empty()) info.words[i] = "<unused_" + std::to_string(i) + ">";
+  for (size_t i = 0; i < info.speakers.size(); ++i)
+    if (info.speakers[i].empty()) info.speakers[i] = "<unused_" + std::to_string(i) + ">";
+  info.mean_dir_vec = vec_or_empty(ck.args, "mean_dir_vec");
+  info.mean_pose = vec_or_empty(ck.args, "mean_pose");
+  training["unmapped_args"] = s.unmapped_args;
+  info.training = training;
+  return info;
+}
+
+SaveModelOptions save_options(const ImportOptions& opts) {
+  SaveModelOptions so;
+  so.float16 = opts.float16;
+  so.include_discriminator = opts.include_discriminator;
+  return so;
+}
+
+// Counts what is written (the discriminator only when it is).
+void count_written(const StateDict& sd, const ImportOptions& opts, ImportSummary& s) {
+  for (const auto& [k, t] : sd)
+    if (opts.include_discriminator || k.rfind("dis.", 0) != 0) {
+      ++s.tensors;
+      s.values += t.numel();
+    }
+}
+
 }  // namespace
 
 std::string detect_kind(const PublishedCheckpoint& ck) {
   bool levels = false;
   for (const auto& [k, sd] : ck.state_dicts) levels = levels || level_of(k) > 0;
   if (levels) return "ha2g";
-  if (ck.state_dicts.count("gen_dict")) return "ae";
-  fail(ck.source, "neither gen_dict_1.. (HA2G generator) nor gen_dict (FGD autoencoder) found: not a published HA2G checkpoint");
+  // The baselines' train.py saves the vocabularies with gen_dict; train_feature_extractor.py saves none (and
+  // its TED-Expressive config even says model: multimodal_context, so args.model cannot tell them apart).
+  if (ck.state_dicts.count("gen_dict")) return ck.lang.present ? "baseline" : "ae";
+  fail(ck.source, "neither gen_dict_1.. (HA2G generator) nor gen_dict (baseline or FGD autoencoder) found: not a published HA2G checkpoint");
 }
 
 ModelConfig config_from_published(const PublishedCheckpoint& ck, const ImportOptions& opts, std::vector<std::string>* unmapped) {
@@ -163,13 +202,19 @@ ModelConfig config_from_published(const PublishedCheckpoint& ck, const ImportOpt
   int64_t n_words = ck.lang.present ? ck.lang.n_words : 0;
   int64_t n_spk = ck.speaker.present ? ck.speaker.n_words : 0;
   int64_t embed = 0;
-  for (const char* dict : {"gen_dict_1", "text_dict"})
-    if (const torch::Tensor* t = find_tensor(ck, dict, "text_encoder.embedding.weight"); t && t->dim() == 2) {
+  // HA2G's level 1 and text encoder; the baselines' Trimodal, Joint Embedding and Seq2Seq generators.
+  for (const auto& [dict, name] : {std::pair{"gen_dict_1", "text_encoder.embedding.weight"},
+                                   {"text_dict", "text_encoder.embedding.weight"},
+                                   {"gen_dict", "text_encoder.embedding.weight"},
+                                   {"gen_dict", "context_encoder.text_encoder.embedding.weight"},
+                                   {"gen_dict", "encoder.embedding.weight"}})
+    if (const torch::Tensor* t = find_tensor(ck, dict, name); t && t->dim() == 2) {
       if (!n_words) n_words = t->size(0);
       embed = t->size(1);
     }
   if (const torch::Tensor* t = find_tensor(ck, "text_dict", "embedding.weight"); t && t->dim() == 2 && !embed) embed = t->size(1);
-  if (const torch::Tensor* t = find_tensor(ck, "gen_dict_1", "speaker_embedding.0.weight"); t && t->dim() == 2 && !n_spk) n_spk = t->size(0);
+  for (const char* dict : {"gen_dict_1", "gen_dict"})
+    if (const torch::Tensor* t = find_tensor(ck, dict, "speaker_embedding.0.weight"); t && t->dim() == 2 && !n_spk) n_spk = t->size(0);
   if (const torch::Tensor* t = find_tensor(ck, "audio_dict", "feat_extractor.speaker_embedding.weight"); t && t->dim() == 2 && !n_spk)
     n_spk = t->size(0);
   if (n_words > 0) j["n_words"] = n_words;
@@ -183,8 +228,15 @@ ModelConfig config_from_published(const PublishedCheckpoint& ck, const ImportOpt
   int64_t values = 0;
   for (const auto& [k, sd] : ck.state_dicts)
     for (const auto& [name, t] : sd) values += t.numel();
-  check_model_size(cfg, ck.source + " (args)", values);
-  if (detect_kind(ck) == "ha2g") {
+  const std::string kind = detect_kind(ck);
+  // The bound is HA2G's (six levels): for a baseline only its upper limit applies, not the match with the file.
+  check_model_size(cfg, ck.source + " (args)", kind == "baseline" ? -1 : values);
+  if (kind == "baseline" && cfg.model == ModelKind::kHierarchy)
+    fail(ck.source, "args.model is " + std::string(enum_name(cfg.model)) +
+                        " but the checkpoint has a baseline's layout (gen_dict with vocabularies)");
+  if (kind == "ha2g" && cfg.model != ModelKind::kHierarchy)
+    fail(ck.source, "args.model is " + std::string(enum_name(cfg.model)) + " but the checkpoint has HA2G's generator levels");
+  if (kind == "ha2g") {
     int levels = 0;
     for (const auto& [k, sd] : ck.state_dicts) levels = std::max(levels, level_of(k));
     if (levels != num_levels(cfg))
@@ -207,9 +259,12 @@ ImportSummary import_checkpoint(const std::string& in, const std::string& out, c
   PublishedCheckpoint ck = read_published_checkpoint(in, true);
   ImportSummary s;
   s.kind = opts.kind == "auto" ? detect_kind(ck) : opts.kind;
-  if (s.kind != "ha2g" && s.kind != "ae") fail("--kind", "must be ha2g, ae or auto (got '" + opts.kind + "')");
-  if (s.kind != detect_kind(ck))
-    fail(in, "this is a " + std::string(detect_kind(ck) == "ae" ? "FGD autoencoder" : "HA2G generator") + " checkpoint, not --kind " + s.kind);
+  if (s.kind != "ha2g" && s.kind != "ae" && s.kind != "baseline")
+    fail("--kind", "must be ha2g, baseline, ae or auto (got '" + opts.kind + "')");
+  if (const std::string found = detect_kind(ck); s.kind != found)
+    fail(in, "this is a " +
+                 std::string(found == "ae" ? "FGD autoencoder" : found == "baseline" ? "baseline" : "HA2G generator") +
+                 " checkpoint, not --kind " + s.kind);
 
   nlohmann::json training = {{"imported_from", std::filesystem::path(in).filename().string()},
                              {"epoch", ck.epoch},
@@ -239,35 +294,25 @@ ImportSummary import_checkpoint(const std::string& in, const std::string& out, c
   }
 
   ModelConfig cfg = config_from_published(ck, opts, &s.unmapped_args);
+  if (s.kind == "baseline") {
+    // Published gen_dict / dis_dict (dis_dict is None for Seq2Seq and Joint Embedding) → gen.* / dis.*.
+    BaselineModel model(cfg);
+    StateDict sd = map_names(ck, names_of(*model), &s.aliases_dropped);
+    load_state_dict(*model, sd, in);  // strict, as for HA2G
+    model->eval();
+    count_written(sd, opts, s);
+    save_baseline_file(out, model, model_file_info(ck, in, training, s), save_options(opts));
+    return s;
+  }
   HA2GModel model(cfg);
   StateDict sd = map_names(ck, names_of(*model), &s.aliases_dropped);
   if (opts.shared_word_embedding) apply_shared_embedding(sd, num_levels(cfg));
   load_state_dict(*model, sd, in);  // strict: missing / mis-shaped / non-finite tensors are reported together
   model->eval();
-  for (const auto& [k, t] : sd)
-    if (opts.include_discriminator || k.rfind("dis.", 0) != 0) {
-      ++s.tensors;
-      s.values += t.numel();
-    }
+  count_written(sd, opts, s);
 
-  ModelFileInfo info;
-  info.hint = "imported from the published checkpoint " + std::filesystem::path(in).filename().string() + " (epoch " +
-              std::to_string(ck.epoch) + ")";
-  if (ck.lang.present) info.words = ck.lang.index2word;
-  if (ck.speaker.present) info.speakers = ck.speaker.index2word;
-  // Published Vocab objects leave unused rows without a name (speaker row 0); name them so lists stay aligned.
-  for (size_t i = 0; i < info.words.size(); ++i)
-    if (info.words[i].empty()) info.words[i] = "<unused_" + std::to_string(i) + ">";
-  for (size_t i = 0; i < info.speakers.size(); ++i)
-    if (info.speakers[i].empty()) info.speakers[i] = "<unused_" + std::to_string(i) + ">";
-  info.mean_dir_vec = vec_or_empty(ck.args, "mean_dir_vec");
-  info.mean_pose = vec_or_empty(ck.args, "mean_pose");
-  training["unmapped_args"] = s.unmapped_args;
-  info.training = training;
-  SaveModelOptions so;
-  so.float16 = opts.float16;
-  so.include_discriminator = opts.include_discriminator;
-  save_model_file(out, model, info, so);
+  ModelFileInfo info = model_file_info(ck, in, training, s);
+  save_model_file(out, model, info, save_options(opts));
   return s;
 }
 

@@ -1,7 +1,8 @@
 // Import of published checkpoints into our files: a HA2G generator checkpoint (gen_dict_1..L, audio_dict,
-// text_dict, dis_dict) → our model file (infer/model_file.h); the FGD autoencoder checkpoint (gen_dict) →
-// our FGD-net file. Published names map 1:1 after prefixing (gen_dict_k → gk., audio_dict → audio.,
-// text_dict → text., dis_dict → dis.); the weight-norm aliases net.0/net.4 are verified to share storage with
+// text_dict, dis_dict) or a baseline's (gen_dict, dis_dict, the vocabularies; kind from args.model) → our
+// model file (modelfile/model_file.h); the FGD autoencoder checkpoint (gen_dict only) → our FGD-net file.
+// Published names map 1:1 after prefixing (gen_dict_k → gk., audio_dict → audio., text_dict → text.,
+// dis_dict → dis., a baseline's gen_dict → gen.); the weight-norm aliases net.0/net.4 are verified to share storage with
 // conv1/conv2 and dropped (DESIGN §11). Config from `args`, vocabularies from the Vocab objects.
 #pragma once
 #include <map>
@@ -14,7 +15,8 @@
 namespace ha2g::convert {
 
 struct ImportOptions {
-  std::string kind = "auto";  // "ha2g" (generator checkpoint), "ae" (FGD autoencoder), "auto" (by its keys)
+  // "ha2g" (generator checkpoint), "baseline" (a baseline's checkpoint), "ae" (FGD autoencoder), "auto" (by its keys)
+  std::string kind = "auto";
   // DESIGN §12: the published loader leaves every generator level with gen_dict_6's (the last level's) word
   // embedding; true reproduces that (default), false keeps each level's own embedding.
   bool shared_word_embedding = true;
@@ -23,7 +25,8 @@ struct ImportOptions {
   bool quiet = false;
 };
 
-// "ha2g" or "ae" for the checkpoint's keys (Error when neither fits).
+// "ha2g", "baseline" (gen_dict with the vocabularies) or "ae" (gen_dict alone) for the checkpoint's keys
+// (Error when none fits).
 std::string detect_kind(const PublishedCheckpoint& ck);
 
 // ModelConfig from the checkpoint's args (published keys; anything unknown to our config is listed in
@@ -37,7 +40,7 @@ ModelConfig config_from_published(const PublishedCheckpoint& ck, const ImportOpt
 StateDict map_generator_state(const PublishedCheckpoint& ck, const ImportOptions& opts);
 
 struct ImportSummary {
-  std::string kind;           // "ha2g" | "ae"
+  std::string kind;           // "ha2g" | "baseline" | "ae"
   int64_t tensors = 0;        // written
   int64_t aliases_dropped = 0;
   int64_t values = 0;         // numbers written
