@@ -124,6 +124,23 @@ TEST(Wav, BadInputIsOneLineErrorNamingTheFile) {
   EXPECT_THROW(decode_audio("RIFF\x10\0\0\0WAVEjunk", "mem"), Error);
 }
 
+TEST(Wav, ShorterThanItsHeaderIsReadWithAWarning) {
+  // #11: a recording or download cut short gives gestures for what is there, and the user is told.
+  std::string dir = test::temp_dir("wav_short");
+  std::string pcm;  // 1 s of a 220 Hz tone, 16-bit
+  for (float v : sine(220, 16000, 16000)) {
+    const int16_t q = int16_t(std::lround(v * 32767));
+    pcm.append(reinterpret_cast<const char*>(&q), 2);
+  }
+  write_bytes(dir + "/full.wav", wav_bytes(1, 1, 16000, 16, pcm));
+  write_bytes(dir + "/cut.wav", wav_bytes(1, 1, 16000, 16, pcm, 16, 2 * int64_t(pcm.size())));  // says 2 s
+  EXPECT_TRUE(open_sndfile(dir + "/full.wav")->info().warnings.empty());
+  const auto w = open_sndfile(dir + "/cut.wav")->info().warnings;
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("truncated: the header declares 2.00 s of audio, the file holds 1.00 s"), std::string::npos) << w[0];
+  EXPECT_EQ(load_audio_16k(dir + "/cut.wav").size(), 16000u);
+}
+
 // #14 finding 6: a small file that decodes to hours of audio is refused by its header (a 7 MB FLAC of 10 h
 // of silence took > 4.5 GB before), and huge finite samples (inf power, NaN features) are an error.
 TEST(Wav, LongAudioAndHugeSamplesAreRefused) {

@@ -57,6 +57,9 @@ struct AudioStreamInfo {
   int n_audio_streams = 1;
   double start_offset_s = 0;  // when the first sample plays, relative to the container's start (A/V sync)
   OffsetRounding rounding = OffsetRounding::kTruncate;
+  // What the reader noticed but read through (e.g. a WAV shorter than its header says: libsndfile reads
+  // what is there); the commands print each as "warning: <source>: <text>".
+  std::vector<std::string> warnings;
 };
 
 // A decoder of native-rate audio: interleaved float32 frames of `info().channels` samples.

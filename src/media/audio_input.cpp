@@ -1,6 +1,8 @@
 // FFmpeg audio decoding as an AudioDecoder, the libsndfile/FFmpeg choice, and speech input (audio_input.h).
 #include "media/audio_input.h"
 
+#include <cstdio>
+
 extern "C" {
 #include <libavcodec/avcodec.h>
 #include <libavformat/avformat.h>
@@ -325,6 +327,8 @@ std::unique_ptr<AudioReader> open_audio_input(const AudioInput& in) {
 std::vector<float> load_audio_input(const AudioInput& in, AudioStreamInfo* info) {
   auto r = open_audio_input(in);
   std::vector<float> x = r->read_all();
+  // Every command reads speech through here: what the reader read through is said once, on stderr.
+  for (const auto& w : r->info().warnings) std::fprintf(stderr, "warning: %s: %s\n", in.path.c_str(), w.c_str());
   if (info) *info = r->info();
   return x;
 }
@@ -342,6 +346,7 @@ nlohmann::json audio_input_json(const AudioInput& in, const AudioStreamInfo& inf
                       {"resampler", resampler_name(in.read.resampler)}};
   if (info.backend == "ffmpeg") j["pcm16"] = in.media.pcm16;
   if (in.read.window.duration_s >= 0) j["duration"] = in.read.window.duration_s;
+  if (!info.warnings.empty()) j["warnings"] = info.warnings;
   return j;
 }
 

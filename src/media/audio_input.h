@@ -50,7 +50,8 @@ struct AudioInput {
 
 // librosa.load(path, sr=16000, mono=True, offset=, duration=) for any media file, streamed in blocks.
 std::unique_ptr<AudioReader> open_audio_input(const AudioInput& in);
-// All of it; `info` (optional) receives what was decoded.
+// All of it; `info` (optional) receives what was decoded. The reader's warnings (AudioStreamInfo::warnings)
+// are printed to stderr as "warning: <file>: <text>".
 std::vector<float> load_audio_input(const AudioInput& in, AudioStreamInfo* info = nullptr);
 
 // The "audio" block of gestures.json: file, stream, window, backend, container, codec, native format.
