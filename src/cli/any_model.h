@@ -1,8 +1,11 @@
 // A model file of either kind (HA2G or a baseline) for the commands that evaluate any of them
-// (`ha2g evaluate`, `ha2g compare`): loaded by what its metadata says, evaluated with its own call.
+// (`ha2g evaluate`, `ha2g compare`, `ha2g study`): loaded by what its metadata says, evaluated with its own call.
 #pragma once
+#include <filesystem>
+#include <set>
 #include <string>
 
+#include "common/error.h"
 #include "eval/evaluator.h"
 #include "modelfile/model_file.h"
 
@@ -28,6 +31,22 @@ inline AnyModel load_any_model(const std::string& path, torch::Device dev) {
   else
     m.ha2g = load_model_file(path, dev);
   return m;
+}
+
+// A --models entry, "LABEL=FILE" or FILE: the file.
+inline std::string model_spec_path(const std::string& spec) {
+  const auto eq = spec.find('=');
+  return eq == std::string::npos ? spec : spec.substr(eq + 1);
+}
+// Its method label: LABEL, or the kind's name (a second of that name gets the file's stem added). Error on
+// two methods with one label; `labels` collects those given so far.
+inline std::string model_spec_label(const std::string& spec, ModelKind kind, std::set<std::string>& labels) {
+  const auto eq = spec.find('=');
+  std::string label = eq == std::string::npos ? method_name(kind) : spec.substr(0, eq);
+  if (labels.count(label)) label += " (" + std::filesystem::path(model_spec_path(spec)).stem().string() + ")";
+  require(!labels.count(label), "--models", "two methods named '" + label + "'");
+  labels.insert(label);
+  return label;
 }
 
 }  // namespace ha2g::cli

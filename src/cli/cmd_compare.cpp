@@ -41,13 +41,9 @@ int run_compare(const CompareArgs& a) {
   std::unique_ptr<ModelConfig> first_cfg;
   for (const auto& spec : a.models) {
     // "LABEL=FILE" names the method; a plain FILE is named after its kind.
-    const auto eq = spec.find('=');
-    const std::string path = eq == std::string::npos ? spec : spec.substr(eq + 1);
+    const std::string path = model_spec_path(spec);
     AnyModel m = load_any_model(path, dev);
-    std::string label = eq == std::string::npos ? method_name(m.config().model) : spec.substr(0, eq);
-    if (labels.count(label)) label += " (" + std::filesystem::path(path).stem().string() + ")";
-    require(!labels.count(label), "--models", "two methods named '" + label + "'");
-    labels.insert(label);
+    const std::string label = model_spec_label(spec, m.config().model, labels);
     if (!first_cfg) first_cfg = std::make_unique<ModelConfig>(m.config());
     // The same windows, seed and batches for every method; each with its own quirks (what it was trained with).
     eval::EvalOptions o;

@@ -218,6 +218,18 @@ EvalReport evaluate(BaselineModel& model, MotionAE& ae, std::shared_ptr<const da
       ae, std::move(ds), model_words, opt);
 }
 
+std::shared_ptr<const Vocab> model_word_vocab(const ModelConfig& cfg, const data::Dataset& ds,
+                                              const std::vector<std::string>& model_words) {
+  // Word slots must index the model's embedding: re-index with the model's vocabulary when it differs.
+  const auto& ds_words = ds.meta().words.words();
+  if (!model_words.empty() && model_words != ds_words)
+    return std::make_shared<const Vocab>(Vocab::from_json({{"kind", "words"}, {"words", model_words}}, "model vocabulary"));
+  require(int64_t(ds_words.size()) <= cfg.n_words, ds.dir(),
+          "dataset vocabulary (" + std::to_string(ds_words.size()) + " words) is larger than the model's (" +
+              std::to_string(cfg.n_words) + ") and the model file has no vocabulary to re-index with");
+  return nullptr;
+}
+
 EvalReport evaluate(const ModelConfig& cfg, const BatchGenerator& generate, MotionAE& ae,
                     std::shared_ptr<const data::Dataset> ds, const std::vector<std::string>& model_words,
                     const EvalOptions& opt) {
@@ -244,17 +256,7 @@ EvalReport evaluate(const ModelConfig& cfg, const BatchGenerator& generate, Moti
           "split '" + opt.split + "' has " + std::to_string(n) + " windows: no full batch of " + std::to_string(bs) +
               " (the published protocol drops the last partial batch; use a smaller --batch-size or --keep-last)");
 
-  // Word slots must index the model's embedding: re-index with the model's vocabulary when it differs.
-  std::shared_ptr<const Vocab> vocab;
-  const auto& ds_words = ds->meta().words.words();
-  if (!model_words.empty() && model_words != ds_words) {
-    vocab = std::make_shared<const Vocab>(
-        Vocab::from_json({{"kind", "words"}, {"words", model_words}}, "model vocabulary"));
-  } else {
-    require(int64_t(ds_words.size()) <= cfg.n_words, ds->dir(),
-            "dataset vocabulary (" + std::to_string(ds_words.size()) + " words) is larger than the model's (" +
-                std::to_string(cfg.n_words) + ") and the model file has no vocabulary to re-index with");
-  }
+  const std::shared_ptr<const Vocab> vocab = model_word_vocab(cfg, *ds, model_words);
   if (opt.speaker >= 0)
     require(opt.speaker < cfg.n_speakers, "--speaker",
             "speaker id " + std::to_string(opt.speaker) + " out of range 0.." + std::to_string(cfg.n_speakers - 1));

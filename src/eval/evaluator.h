@@ -19,6 +19,7 @@
 #include "model/motion_ae.h"
 #include "model/forward.h"
 #include "model/ha2g_model.h"
+#include "text/vocab.h"
 
 namespace ha2g::data {
 class Dataset;
@@ -87,6 +88,11 @@ BaselineInputs baseline_inputs(const data::Batch& batch, torch::Device device);
 // eval mode; used by `ha2g evaluate` and the trainer's validation alike.
 torch::Tensor generate_baseline_eval_batch(BaselineModel& model, const data::Batch& batch, torch::Generator& gen,
                                            int64_t speaker = -1, torch::Device device = torch::kCPU);
+
+// The vocabulary a dataset's word slots are re-indexed with for a model whose file lists `model_words`
+// (null when the dataset's own indices fit the model). Error when they cannot fit.
+std::shared_ptr<const Vocab> model_word_vocab(const ModelConfig& cfg, const data::Dataset& ds,
+                                              const std::vector<std::string>& model_words);
 
 // The final windows (B, 34, D) some network generates for a batch, drawing from `gen`.
 using BatchGenerator = std::function<torch::Tensor(const data::Batch&, torch::Generator&)>;
