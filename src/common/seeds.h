@@ -9,6 +9,7 @@ namespace ha2g {
 enum class SeedStream : uint64_t {
   kValidation = 1,  // training-time validation: speakers and ε of each epoch's pass
   kEvaluation = 2,  // `ha2g evaluate`: speakers and ε of every window
+  kStudy = 3,       // `ha2g study make`: clip choice, method placement, clip order, generation draws
 };
 
 // splitmix64 over (seed, stream, index): well-mixed, platform-independent.
