@@ -200,7 +200,8 @@ TEST(StudyAnswers, BadRowsAreOneLineErrors) {
     return d + "/" + name;
   };
   const std::string h = answers_csv_header() + "\n", id = k.study_id;
-  const std::string good = write("good.csv", h + id + ",p01,c01,A,5,4,3\r\n" + id + ",p01,c01,B,1,,2\n");
+  // CRLF, quoted and padded fields (as a spreadsheet may save them) are read as they were meant.
+  const std::string good = write("good.csv", h + id + ",p01,c01,A,5,4,3\r\n" + id + ", \"p01\",c01,B,1,,2\n");
   const auto rows = read_answers_csv(good, k);
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_EQ(rows[1].rating[1], 0);  // empty = not answered
@@ -265,6 +266,7 @@ TEST(StudyCommands, MakeThenScoreRecoversTheRanking) {
   auto ds = data::Dataset::open(ds_dir);
   torch::manual_seed(2);
   ModelConfig cfg = test::tiny_config(*ds, 1);
+  cfg.eval_batch_size = 2;  // 3 clips: generated in two batches
   HA2GModel h(cfg);
   save_model_file(d + "/h.safetensors", h, {});
   ModelConfig sc = cfg;

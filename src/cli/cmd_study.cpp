@@ -1,6 +1,7 @@
 // `ha2g study`: the user-study kit. `make` renders blinded, shuffled side-by-side videos of several methods
 // (HA2G, the baselines, the ground truth) with the speech, one HTML form per participant and the key;
 // `score` un-blinds the answer CSVs and gives mean ± 95 % CI per method and question and Wilcoxon tests.
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -100,15 +101,19 @@ int run_make(const MakeArgs& a) {
               "the model is for skeleton '" + config_skeleton(cfg).name + "', the dataset has '" + sk.name + "'");
       add_method(model_spec_label(spec, cfg.model, labels), path);
       const auto vocab = eval::model_word_vocab(cfg, *ds, m.info().words);
-      std::vector<data::Sample> samples;
-      for (int64_t i : chosen) samples.push_back(ds->sample(split, i, vocab.get()));
-      const data::Batch b = data::Loader::collate(samples, chosen);
-      // Every method draws its speakers and ε from the same stream.
+      // Every method draws its speakers and ε from the same stream, in batches of the config's eval size.
       auto gen = at::make_generator<at::CPUGeneratorImpl>(derive_seed(a.seed, SeedStream::kStudy, 2));
-      const torch::Tensor out = m.baseline ? eval::generate_baseline_eval_batch(m.base.model, b, gen, -1, dev)
-                                           : eval::generate_eval_batch(m.ha2g.model, b, gen, cfg.quirks, -1, dev).final_out();
-      auto ms = window_motions(out, sk, shift, fps, lengths);
-      for (size_t c = 0; c < clips.size(); ++c) clips[c].motions.push_back(std::move(ms[c]));
+      const size_t bs = size_t(std::max<int64_t>(1, cfg.eval_batch_size));
+      for (size_t first = 0; first < chosen.size(); first += bs) {
+        const std::vector<int64_t> part(chosen.begin() + long(first), chosen.begin() + long(std::min(chosen.size(), first + bs)));
+        std::vector<data::Sample> samples;
+        for (int64_t i : part) samples.push_back(ds->sample(split, i, vocab.get()));
+        const data::Batch b = data::Loader::collate(samples, part);
+        const torch::Tensor out = m.baseline ? eval::generate_baseline_eval_batch(m.base.model, b, gen, -1, dev)
+                                             : eval::generate_eval_batch(m.ha2g.model, b, gen, cfg.quirks, -1, dev).final_out();
+        auto ms = window_motions(out, sk, shift, fps, lengths);
+        for (size_t k = 0; k < ms.size(); ++k) clips[first + k].motions.push_back(std::move(ms[k]));
+      }
     }
     if (!a.no_ground_truth) {
       add_method("Ground truth", "");
@@ -209,7 +214,7 @@ Command study_cmd(
       mk->add_option("--split", m->split, "val | test | train")->default_val("test")
           ->check(CLI::IsMember({"val", "test", "train"}));
       mk->add_option("--audio", m->audio, "speech files, comma-separated: each one a clip (HA2G models only)")->delimiter(',');
-      mk->add_option("--duration", m->duration, "with --audio: use the first S seconds of each file");
+      mk->add_option("--duration", m->duration, "with --audio: use the first S seconds of each file")->check(CLI::PositiveNumber);
       mk->add_option("--clips", m->clips, "number of clips (with --audio default: every file)")->check(CLI::Range(int64_t(1), int64_t(100000)));
       mk->add_option("--participants", m->participants, "participants (one shuffle, form and video set each)")
           ->default_val(1)->check(CLI::Range(int64_t(1), int64_t(10000)));

@@ -12,6 +12,7 @@
 
 namespace ha2g::study {
 namespace {
+// Fields of one row; spaces around a field and the quotes a spreadsheet may add ("p01") are dropped.
 std::vector<std::string> split_csv_line(const std::string& line) {
   std::vector<std::string> f(1);
   for (char c : line) {
@@ -19,6 +20,11 @@ std::vector<std::string> split_csv_line(const std::string& line) {
       f.emplace_back();
     else
       f.back() += c;
+  }
+  for (auto& x : f) {
+    const size_t a = x.find_first_not_of(" \t"), b = x.find_last_not_of(" \t");
+    x = a == std::string::npos ? std::string() : x.substr(a, b - a + 1);
+    if (x.size() >= 2 && x.front() == '"' && x.back() == '"') x = x.substr(1, x.size() - 2);
   }
   return f;
 }
@@ -53,7 +59,9 @@ std::vector<Answer> read_answers_csv(const std::string& path, const StudyKey& ke
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (n == 1) {
       if (line.size() >= 3 && line.compare(0, 3, "\xEF\xBB\xBF") == 0) line.erase(0, 3);  // a spreadsheet's BOM
-      if (line != answers_csv_header()) bad("expected the header \"" + answers_csv_header() + "\"");
+      std::string joined;
+      for (const auto& x : split_csv_line(line)) joined += (joined.empty() ? "" : ",") + x;
+      if (joined != answers_csv_header()) bad("expected the header \"" + answers_csv_header() + "\"");
       continue;
     }
     if (line.empty()) continue;
