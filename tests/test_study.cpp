@@ -347,21 +347,26 @@ TEST(StudyCommands, MakeThenScoreRecoversTheRanking) {
   EXPECT_NE(test::run(exe() + " study score " + d + "/bad.csv --key " + d + "/study/key/key.json --out " + d + "/s2", &out), 0);
   EXPECT_EQ(out.rfind("error: " + d + "/bad.csv: line 2: ", 0), 0u) << out;
 
-  // --audio: HA2G's long-audio generation per file; a baseline is refused.
+  // --audio: each model's long-audio generation of each file (HA2G and a baseline).
   write_wav(d + "/a.wav", test::click_track({0.5, 1.0, 1.5}, 2.5), 16000);
   write_wav(d + "/b.wav", test::click_track({0.3, 1.2}, 2.0), 16000);
-  ASSERT_EQ(test::run(exe() + " study make --models " + d + "/h.safetensors --audio " + d + "/a.wav," + d +
-                          "/b.wav --out " + d + "/astudy --key-out " + d + "/akey.json --width 48 --height 48 -q --threads 1",
+  ASSERT_EQ(test::run(exe() + " study make --models " + d + "/h.safetensors," + d + "/s.safetensors --audio " + d +
+                          "/a.wav," + d + "/b.wav --out " + d + "/astudy --key-out " + d +
+                          "/akey.json --width 48 --height 48 -q --threads 1",
                       &out),
             0)
       << out;
   const StudyKey ak = read_key(d + "/akey.json");
-  EXPECT_EQ(ak.methods, (std::vector<std::string>{"HA2G"}));
+  EXPECT_EQ(ak.methods, (std::vector<std::string>{"HA2G", "Speech2Gesture"}));
   EXPECT_EQ(ak.clips.size(), 2u);
   EXPECT_FALSE(fs::exists(d + "/astudy/key"));
-  EXPECT_TRUE(fs::exists(d + "/astudy/p01/c01.mp4"));
-  EXPECT_NE(test::run(exe() + " study make --models " + d + "/s.safetensors --audio " + d + "/a.wav --out " + d + "/x -q", &out), 0);
-  EXPECT_NE(out.find("HA2G models only"), std::string::npos) << out;
+  EXPECT_GT(fs::file_size(d + "/astudy/p01/c01.mp4"), 1000u);
+  // An existing key is not replaced without --overwrite.
+  EXPECT_NE(test::run(exe() + " study make --models " + d + "/h.safetensors --audio " + d + "/a.wav --out " + d +
+                          "/other --key-out " + d + "/akey.json -q",
+                      &out),
+            0);
+  EXPECT_NE(out.find("the key of an earlier study"), std::string::npos) << out;
   fs::remove_all(d);
 }
 

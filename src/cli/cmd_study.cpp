@@ -16,6 +16,7 @@
 #include "data/loader.h"
 #include "data/store.h"
 #include "infer/generate.h"
+#include "infer/generate_baseline.h"
 #include "media/audio_input.h"
 #include "study/make.h"
 #include "study/score.h"
@@ -122,7 +123,7 @@ int run_make(const MakeArgs& a) {
       for (size_t c = 0; c < clips.size(); ++c) clips[c].motions.push_back(std::move(ms[c]));
     }
   } else {
-    // Speech files: HA2G's long-audio generation (infer/generate.h) of each, no transcript.
+    // Speech files: the long-audio generation of each model (HA2G or a baseline), no transcript.
     const int64_t n = a.clips > 0 ? a.clips : int64_t(a.audio.size());
     const std::vector<int64_t> chosen = study::choose_items(int64_t(a.audio.size()), n, a.seed);
     for (int64_t i : chosen) {
@@ -138,19 +139,19 @@ int run_make(const MakeArgs& a) {
     }
     for (const auto& spec : a.models) {
       const std::string path = model_spec_path(spec);
-      require(model_file_kind(path) == ModelKind::kHierarchy, path,
-              "--audio generates with HA2G models only (a baseline generates dataset windows: use --data)");
-      LoadedModel lm = load_model_file(path, dev);
-      add_method(model_spec_label(spec, lm.config.model, labels), path);
-      const Skeleton& sk = config_skeleton(lm.config);
+      AnyModel m = load_any_model(path, dev);
+      const ModelConfig& cfg = m.config();
+      add_method(model_spec_label(spec, cfg.model, labels), path);
+      const Skeleton& sk = config_skeleton(cfg);
       for (size_t c = 0; c < clips.size(); ++c) {
         GenerateOptions g;
-        g.quirks = lm.config.quirks;
+        g.quirks = cfg.quirks;
         g.seed = derive_seed(a.seed, SeedStream::kStudy, 3 + c);
-        g.word_index = make_word_index(lm.info.words);
-        const GenerateResult r = generate_from_audio(lm.model, clips[c].audio16k, g);
+        g.word_index = make_word_index(m.info().words);
+        const GenerateResult r = m.baseline ? generate_baseline_from_audio(m.base.model, clips[c].audio16k, g)
+                                            : generate_from_audio(m.ha2g.model, clips[c].audio16k, g);
         clips[c].motions.push_back(
-            motion_from_normalized(r.normalized, sk, double(lm.config.motion_resampling_framerate), lengths));
+            motion_from_normalized(r.normalized, sk, double(cfg.motion_resampling_framerate), lengths));
       }
     }
   }
@@ -213,7 +214,7 @@ Command study_cmd(
       mk->add_option("--data", m->data, "built dataset folder: its windows are the clips (with the ground truth)");
       mk->add_option("--split", m->split, "val | test | train")->default_val("test")
           ->check(CLI::IsMember({"val", "test", "train"}));
-      mk->add_option("--audio", m->audio, "speech files, comma-separated: each one a clip (HA2G models only)")->delimiter(',');
+      mk->add_option("--audio", m->audio, "speech files, comma-separated: each one a clip")->delimiter(',');
       mk->add_option("--duration", m->duration, "with --audio: use the first S seconds of each file")->check(CLI::PositiveNumber);
       mk->add_option("--clips", m->clips, "number of clips (with --audio default: every file)")->check(CLI::Range(int64_t(1), int64_t(100000)));
       mk->add_option("--participants", m->participants, "participants (one shuffle, form and video set each)")
