@@ -81,7 +81,7 @@ GenerateResult generate_baseline_from_audio(BaselineModel& model, const std::vec
     ChunkLoop loop;
     loop.n_poses = cfg.n_poses;
     loop.n_pre = cfg.n_pre_poses;
-    loop.pose_dim = cfg.pose_dim;
+    loop.pose_dim = config_pose_dim(cfg);  // pose_dim 0 in a config means the dataset's
     loop.forward = [&](int64_t i, const torch::Tensor& seed) {
       BaselineInputs in;
       in.poses = seed.to(dev);
