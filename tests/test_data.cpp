@@ -20,6 +20,7 @@
 #include "io/npy.h"
 #include "io/safetensors.h"
 #include "testing.h"
+#include "tiny_dataset.h"
 #include "text/embeddings.h"
 #include "text/vocab.h"
 
@@ -71,15 +72,7 @@ WindowRecord make_record(int64_t seed) {
 }
 
 DatasetMeta make_meta() {
-  const Skeleton& sk = ted_expressive();
-  DatasetMeta m;
-  m.norm_mean_dir_vec = sk.mean_dir_vec;
-  m.norm_mean_pose = sk.mean_pose;
-  m.stats.mean_pose = sk.mean_pose;
-  m.stats.mean_dir_vec = sk.mean_dir_vec;
-  m.stats.avg_angle = sk.avg_angle;
-  m.stats.var_angle = sk.var_angle;
-  m.stats.change_angle = sk.change_angle;
+  DatasetMeta m = test::skeleton_meta(ted_expressive());
   for (const char* w : {"hello", "world", "again"}) m.words.add(w);
   m.speakers.add("vid0");
   m.speakers.add("vid1");

@@ -18,10 +18,13 @@
 #include "render/plot.h"
 #include "skeleton/skeleton.h"
 #include "testing.h"
+#include "tiny_dataset.h"
 
 namespace {
 using namespace ha2g;
 using namespace ha2g::eval;
+using test::click_track;
+using test::tiny_dataset;
 
 torch::Tensor randn(std::vector<int64_t> shape, uint64_t seed) {
   auto g = at::detail::createCPUGenerator(seed);
@@ -241,17 +244,6 @@ TEST(BeatConsistency, SyntheticMotionBeatsAtTurningPoints) {
   EXPECT_EQ(on.motion_beats, 3);
 }
 
-// Clicks (10 ms decaying 1 kHz bursts) at the given times, 16 kHz mono.
-std::vector<float> click_track(const std::vector<double>& times, double duration_s) {
-  std::vector<float> y(static_cast<size_t>(duration_s * 16000), 0.0f);
-  for (double t : times) {
-    const auto start = int64_t(std::llround(t * 16000));
-    for (int64_t i = 0; i < 160 && start + i < int64_t(y.size()); ++i)
-      if (start + i >= 0) y[size_t(start + i)] += float(0.8 * std::exp(-double(i) / 40.0) * std::sin(2 * M_PI * 1000 * i / 16000.0));
-  }
-  return y;
-}
-
 TEST(BeatConsistency, MotionAlignedWithItsOwnAudioBeatsShiftedAudio) {
   // Ground-truth synthetic motion (both forearms swinging, turning points 8–10 frames apart) and its own
   // audio: a click at every motion beat. BC against that audio must beat BC against the same clicks shifted
@@ -318,47 +310,6 @@ TEST(BeatConsistency, SweepWritesCsvAndPng) {
 
 // ---------------------------------------------------------------- the protocol end to end
 
-// A tiny dataset written directly: `n_val` validation windows of random motion and click audio.
-std::string tiny_dataset(const std::string& dir, int64_t n_val) {
-  const auto& sk = ted_expressive();
-  data::DatasetWriter w(dir, true);
-  data::DatasetMeta meta;
-  meta.skeleton = sk.name;
-  meta.norm_mean_dir_vec = sk.mean_dir_vec;
-  meta.norm_mean_pose = sk.mean_pose;
-  meta.stats.mean_dir_vec = sk.mean_dir_vec;
-  meta.stats.mean_pose = sk.mean_pose;
-  meta.stats.avg_angle = sk.avg_angle;
-  meta.stats.var_angle = sk.var_angle;
-  meta.stats.change_angle = sk.change_angle;
-  for (const char* word : {"hello", "world", "gesture"}) meta.words.add(word);
-  meta.speakers.add("spk_a");
-  meta.speakers.add("spk_b");
-  const auto& g = meta.geometry;
-  auto gen = at::detail::createCPUGenerator(11);
-  for (int64_t i = 0; i < n_val; ++i) {
-    data::WindowRecord r;
-    r.dir_vec = (torch::randn({g.window_frames, sk.pose_dim()}, gen) * 0.1).to(torch::kFloat32);
-    r.keypoints = torch::zeros({g.window_frames, sk.n_joints, 3});
-    auto clicks = click_track({0.3 + 0.1 * double(i % 5), 1.1, 2.0}, double(g.window_audio) / 16000.0);
-    r.audio = torch::tensor(clicks).narrow(0, 0, g.window_audio).to(torch::kFloat16);
-    r.mel = (torch::rand({g.n_mels, g.window_spec}, gen) * -80.0).to(torch::kFloat16);
-    r.word_slots = torch::randint(0, meta.words.size(), {g.n_poses}, gen, torch::TensorOptions().dtype(torch::kInt64));
-    r.speaker = 1 + i % 2;
-    r.vid = r.speaker == 1 ? "spk_a" : "spk_b";
-    r.clip = "clip" + std::to_string(i);
-    r.clip_index = 8;
-    r.start_frame = 0;
-    r.end_frame = g.window_frames;
-    r.start_time = 0;
-    r.end_time = double(g.window_frames) / g.fps;
-    r.words = {{"hello", 0.1, 0.4}, {"world", 0.5, 0.9}};
-    w.add(1, r);
-  }
-  w.finish(meta);
-  return dir;
-}
-
 // A small model for the tiny dataset, and fast evaluation settings (batches of 8, seed 5).
 ModelConfig tiny_config(const data::Dataset& ds, int64_t n_layers) {
   ModelConfig cfg;
@@ -420,6 +371,37 @@ TEST(Evaluate, TinyModelEndToEnd) {
   spk.speaker = 99;
   EXPECT_THROW(evaluate(model, ae, ds, {}, spk), Error);      // speaker out of range
   std::filesystem::remove_all(std::filesystem::path(dir).parent_path());
+}
+
+TEST(Evaluate, TedGestureWithTheEmbeddingNet) {
+  // The published TED Gesture FGD network (EmbeddingNet, pose mode) behind the same protocol: its 32-d
+  // features of the real and generated windows.
+  torch::manual_seed(6);
+  auto dir = tiny_dataset(test::temp_dir("eval_tg") + "/ds", 16, ted_gesture());
+  auto ds = data::Dataset::open(dir);
+  ModelConfig cfg;
+  cfg.dataset = "ted_gesture";
+  cfg.n_words = ds->meta().words.size();
+  cfg.n_speakers = ds->meta().speakers.size();
+  resolve_config(cfg);
+  FeatureNet ae = EmbeddingNet(EmbeddingNetOptions(27, 1).mode(EmbedMode::Pose));
+  EXPECT_EQ(ae.feature_dim(), 32);
+  EvalOptions o = tiny_options(2);
+  auto truth = [](const data::Batch& b, torch::Generator&) { return b.poses; };
+  auto moved = [](const data::Batch& b, torch::Generator&) { return b.poses * 4.0 + 0.3; };
+  auto same = evaluate(cfg, truth, ae, ds, {}, o);
+  auto off = evaluate(cfg, moved, ae, ds, {}, o);
+  EXPECT_EQ(off.windows, 16);
+  EXPECT_EQ(off.settings["fgd_net"], "embedding_net");
+  EXPECT_GT(off.fgd.value, 1e-4);
+  EXPECT_LT(std::abs(same.fgd.value), 0.01 * off.fgd.value);  // the same windows: the same features
+  EXPECT_GT(off.feat_dist, 0.0);
+  // A network for the other skeleton is refused either way round.
+  EXPECT_THROW(evaluate(cfg, truth, FeatureNet(MotionAE(MotionAEOptions(126))), ds, {}, o), Error);
+  auto ex = data::Dataset::open(tiny_dataset(test::temp_dir("eval_tg_ex") + "/ex", 8));
+  ModelConfig ecfg = tiny_config(*ex, 1);
+  resolve_config(ecfg);
+  EXPECT_THROW(evaluate(ecfg, truth, ae, ex, {}, o), Error);
 }
 
 TEST(Compare, HA2GAndTheFourBaselinesOnTheSameWindows) {

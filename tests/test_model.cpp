@@ -9,6 +9,7 @@
 #include <random>
 
 #include "common/error.h"
+#include "baselines/feature_net.h"
 #include "modelfile/model_file.h"
 #include "io/safetensors.h"
 #include "model/config.h"
@@ -656,6 +657,59 @@ TEST(ModelFile, FgdNetRoundTrip) {
   HA2GModel m(small_config());
   save_model_file(dir + "/m.ha2g", m, {});
   EXPECT_THROW(load_fgd_net_file(dir + "/m.ha2g"), Error);
+}
+
+TEST(ModelFile, TedGestureFgdNetRoundTripAndStrictLoad) {
+  torch::manual_seed(9);
+  EmbeddingNet net(EmbeddingNetOptions(27, 1).mode(EmbedMode::Pose));
+  FeatureNet f(net);
+  EXPECT_EQ(f.kind(), FgdNet::kEmbeddingNet);
+  EXPECT_EQ(f.pose_dim(), 27);
+  EXPECT_EQ(f.feature_dim(), 32);
+  auto dir = test::temp_dir("fgd_tg_file");
+  const std::string path = dir + "/tg.safetensors";
+  save_fgd_net_file(path, f, {{"epochs", 3}});
+  nlohmann::json info;
+  FeatureNet l = load_feature_net_file(path, torch::kCPU, &info);
+  EXPECT_EQ(info["epochs"], 3);
+  ASSERT_EQ(l.kind(), FgdNet::kEmbeddingNet);
+  net->eval();
+  torch::NoGradGuard ng;
+  auto x = torch::randn({3, 34, 27});
+  // The feature is the published poses_feat of forward(..., 'pose', variational_encoding=False): fc_mu.
+  EmbeddingInputs in;
+  in.poses = x;
+  auto published = net->forward(in, EmbedMode::Pose);
+  EXPECT_TRUE(torch::equal(l.encode(x), published.pose.z));
+  EXPECT_TRUE(torch::equal(l.reconstruct(x), published.out_poses));
+  EXPECT_THROW(l.encode(torch::randn({3, 34, 126})), Error);
+  // The MotionAE-only loader refuses it; the joint-embedding EmbeddingNet is no FGD network.
+  EXPECT_NE(error_of([&] { load_fgd_net_file(path); }).find("EmbeddingNet"), std::string::npos);
+  EXPECT_THROW(FeatureNet(EmbeddingNet(EmbeddingNetOptions(27, 8).hidden_size(8).context_gru_hidden(8)
+                                           .decoder_gru_hidden(8).decoder_gru_layers(1))),
+               Error);
+  // Strict: an unknown net, a MotionAE's tensors labelled embedding_net, a missing tensor.
+  TensorFile tf = load_safetensors(path);
+  auto meta = tf.metadata;
+  meta["net"] = "umap";
+  save_safetensors(dir + "/bad_net.safetensors", tf.tensors, meta, true);
+  EXPECT_NE(error_of([&] { load_feature_net_file(dir + "/bad_net.safetensors"); }).find("umap"), std::string::npos);
+  auto tensors = tf.tensors;
+  tensors.erase(tensors.begin());
+  save_safetensors(dir + "/missing.safetensors", tensors, tf.metadata, true);
+  EXPECT_THROW(load_feature_net_file(dir + "/missing.safetensors"), Error);
+  MotionAE ae(MotionAEOptions(27).latent_dim(32));
+  save_fgd_net_file(dir + "/ae.safetensors", ae);
+  TensorFile ta = load_safetensors(dir + "/ae.safetensors");
+  meta = ta.metadata;
+  meta["net"] = "embedding_net";
+  save_safetensors(dir + "/relabelled.safetensors", ta.tensors, meta, true);
+  EXPECT_THROW(load_feature_net_file(dir + "/relabelled.safetensors"), Error);
+  // Files written before the "net" key existed are MotionAE files.
+  meta = ta.metadata;
+  meta.erase("net");
+  save_safetensors(dir + "/old.safetensors", ta.tensors, meta, true);
+  EXPECT_EQ(load_feature_net_file(dir + "/old.safetensors").kind(), FgdNet::kMotionAE);
 }
 
 // ---------------------------------------------------------------------------------------------- parity

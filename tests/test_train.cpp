@@ -16,10 +16,12 @@
 #include "io/safetensors.h"
 #include "model/config.h"
 #include "model/ha2g_model.h"
+#include "model/weights.h"
 #include "parity/checks.h"
 #include "skeleton/skeleton.h"
 #include "e2e.h"
 #include "testing.h"
+#include "tiny_dataset.h"
 #include "train/checkpoint.h"
 #include "train/losses.h"
 #include "train/train_step.h"
@@ -387,24 +389,75 @@ TEST_F(TrainEndToEnd, ResumeContinuesExactly) {
   for (int e = 0; e < 3; ++e) EXPECT_EQ(m[size_t(e)]["epoch"].get<int64_t>(), e);
 }
 
+namespace {
+// train-ae settings of the fast tests: `epochs` epochs of batches of 16, quiet.
+void quick_ae(train::AeTrainOptions& o, int64_t epochs) {
+  o.config.epochs = epochs;
+  o.config.batch_size = 16;
+  o.progress = false;
+  o.quiet = true;
+}
+// Runs train-ae, expecting every epoch run and a best validation loss below `factor` × the first; the best file.
+FeatureNet train_ae_and_load(const train::AeTrainOptions& o, double factor, nlohmann::json* info) {
+  auto s = train::run_ae_training(o);
+  EXPECT_EQ(s.epochs_run, o.config.epochs);
+  EXPECT_LT(s.best_val_loss, factor * s.first_val_loss) << s.line();
+  return load_feature_net_file(o.out_dir + "/fgd_net.safetensors", torch::kCPU, info);
+}
+}  // namespace
+
 TEST_F(TrainEndToEnd, MotionAutoencoderLearns) {
   train::AeTrainOptions o;
   o.data_dir = dataset;
   o.out_dir = root + "/ae";
   o.config = load_config_yaml<AeConfig>(test::source_dir() + "/configs/fgd_ae_ted_expressive.yml");
   o.config_source = "configs/fgd_ae_ted_expressive.yml";
-  o.config.epochs = 6;
-  o.config.batch_size = 16;
+  quick_ae(o, 6);
   o.limit_train = 96;
   o.limit_val = 32;
-  o.progress = false;
-  o.quiet = true;
-  auto s = train::run_ae_training(o);
-  EXPECT_EQ(s.epochs_run, 6);
-  EXPECT_LT(s.best_val_loss, 0.8 * s.first_val_loss) << s.line();
   nlohmann::json info;
-  auto net = load_fgd_net_file(o.out_dir + "/fgd_net.safetensors", torch::kCPU, &info);
-  EXPECT_EQ(net->options.pose_dim(), 126);
+  FeatureNet net = train_ae_and_load(o, 0.8, &info);
+  EXPECT_EQ(net.kind(), FgdNet::kMotionAE);
+  EXPECT_EQ(net.pose_dim(), 126);
+}
+
+TEST(TrainAe, TedGestureEmbeddingNetLearns) {
+  // Without --config the data's skeleton (TED Gesture) picks the published EmbeddingNet and its
+  // train_feature_extractor.py loss; then configs/fgd_ae_ted_gesture.yml with pose_diff_loss false
+  // (train_iter_embed's loss; its other settings match the defaults' before epoch 30 at these sizes).
+  const std::string root = test::temp_dir("train_ae_tg");
+  const std::string data = test::tiny_dataset(root + "/ds", 16, ted_gesture(), 64, /*smooth=*/true);
+  std::vector<StateDict> trained;
+  for (bool pose_diff : {true, false}) {
+    train::AeTrainOptions o;
+    o.data_dir = data;
+    o.out_dir = root + (pose_diff ? "/fe" : "/embed");
+    if (!pose_diff) {
+      o.config = load_config_yaml<AeConfig>(test::source_dir() + "/configs/fgd_ae_ted_gesture.yml");
+      o.config_source = "configs/fgd_ae_ted_gesture.yml";
+    }
+    quick_ae(o, 10);
+    o.config.learning_rate = 0.002;
+    o.config.pose_diff_loss = pose_diff;
+    o.workers = 0;
+    nlohmann::json info;
+    FeatureNet net = train_ae_and_load(o, 0.7, &info);
+    EXPECT_EQ(net.kind(), FgdNet::kEmbeddingNet);
+    EXPECT_EQ(net.pose_dim(), 27);
+    EXPECT_EQ(info["net"], "embedding_net");
+    EXPECT_EQ(info["config"]["pose_diff_loss"], pose_diff);
+    trained.push_back(state_dict(net.module()));
+  }
+  // Same seed and data: only the loss differs, and so do the weights.
+  EXPECT_FALSE(torch::equal(trained[0].at("pose_encoder.fc_mu.weight"), trained[1].at("pose_encoder.fc_mu.weight")));
+  // A config for the other skeleton is refused.
+  train::AeTrainOptions bad;
+  bad.data_dir = data;
+  bad.out_dir = root + "/bad";
+  bad.config.dataset = "ted_expressive";
+  bad.config_source = "--dataset";
+  EXPECT_THROW(train::run_ae_training(bad), Error);
+  std::filesystem::remove_all(root);
 }
 
 // ---- the baselines through the same loop (configs/baselines/*_expressive.yml, shrunk) ----------------

@@ -14,7 +14,7 @@ struct AnyModel {
   LoadedBaseline base;
   const ModelConfig& config() const { return baseline ? base.config : ha2g.config; }
   const ModelFileInfo& info() const { return baseline ? base.info : ha2g.info; }
-  eval::EvalReport evaluate(MotionAE& ae, std::shared_ptr<const data::Dataset> ds, const eval::EvalOptions& o) {
+  eval::EvalReport evaluate(const FeatureNet& ae, std::shared_ptr<const data::Dataset> ds, const eval::EvalOptions& o) {
     return baseline ? eval::evaluate(base.model, ae, std::move(ds), base.info.words, o)
                     : eval::evaluate(ha2g.model, ae, std::move(ds), ha2g.info.words, o);
   }

@@ -32,7 +32,7 @@ int run_compare(const CompareArgs& a) {
   use_all_cores(a.threads);
   reuse_freed_memory();
   const torch::Device dev = parse_device(a.device);
-  MotionAE ae = load_fgd_net_file(a.ae, dev);
+  FeatureNet ae = load_feature_net_file(a.ae, dev);
   auto ds = data::Dataset::open(a.data);
 
   std::vector<eval::CompareRow> rows;
@@ -106,7 +106,7 @@ Command compare_cmd(
           ->required()
           ->delimiter(',');
       app.add_option("--data", a->data, "built dataset folder")->required();
-      app.add_option("--ae", a->ae, "FGD feature network (ha2g train-ae)")->required();
+      app.add_option("--ae", a->ae, "FGD feature network file (ha2g train-ae or ha2g import; MotionAE or EmbeddingNet, kind read from the file)")->required();
       app.add_option("--split", a->split, "val | test | train")->default_val("val")
           ->check(CLI::IsMember({"val", "test", "train"}));
       app.add_option("--seed", a->seed, "random seed (the same for every method)")->default_val(0);

@@ -61,7 +61,7 @@ int run_evaluate(const EvalArgs& a) {
   }
   for (const auto& q : a.quirks) apply_config_override(ecfg, "quirks." + q, "--quirk");
 
-  MotionAE ae = load_fgd_net_file(a.ae, dev);
+  FeatureNet ae = load_feature_net_file(a.ae, dev);
   auto ds = data::Dataset::open(a.data);
 
   eval::EvalOptions o;
@@ -107,7 +107,7 @@ Command evaluate_cmd(
       auto a = std::make_shared<EvalArgs>();
       app.add_option("--model", a->model, "model file (.safetensors) to evaluate")->required();
       app.add_option("--data", a->data, "built dataset folder (ha2g dataset build)")->required();
-      app.add_option("--ae", a->ae, "FGD feature network: motion autoencoder file (ha2g train-ae)")->required();
+      app.add_option("--ae", a->ae, "FGD feature network file (ha2g train-ae or ha2g import): MotionAE (TED-Expressive) or EmbeddingNet (TED Gesture), kind read from the file")->required();
       app.add_option("--split", a->split, "val | test | train")->default_val("val")
           ->check(CLI::IsMember({"val", "test", "train"}));
       app.add_option("--seed", a->seed, "random seed: speakers, eps and the diversity draws")->default_val(0);

@@ -148,13 +148,16 @@ Command train_cmd(
 
 Command train_ae_cmd(
     "train-ae",
-    {"--data DIR --out DIR [--epochs N] [--device cpu|cuda]",
-     "trains the FGD feature network (motion autoencoder)",
+    {"--data DIR --out DIR [--dataset ted_expressive|ted_gesture] [--epochs N] [--device cpu|cuda]",
+     "trains the FGD feature network (MotionAE; TED Gesture: EmbeddingNet)",
      "ha2g train-ae --data synth --out fgd --epochs 20"},
-    "Train the motion autoencoder used as the FGD feature network (DESIGN §6.6): L1 + frame-difference L1 +\n"
-    "cos_weight·Σ(1−cos), Adam, step LR. Settings: --config (configs/fgd_ae_ted_expressive.yml is the published\n"
-    "one; without it the same defaults, for the dataset's skeleton) and --set KEY=VALUE; `--config-help` lists\n"
-    "the keys. Writes <out>/fgd_net.safetensors (best validation loss), <out>/fgd_net_last.safetensors and\n"
+    "Train the FGD feature network of the dataset's skeleton (DESIGN §6.6; --set net=motion_ae|embedding_net\n"
+    "picks either). TED-Expressive: the MotionAE, L1 + frame-difference L1 + cos_weight·Σ(1−cos), Adam, step LR\n"
+    "(configs/fgd_ae_ted_expressive.yml). TED Gesture: the EmbeddingNet in pose mode with the loss of\n"
+    "train_feature_extractor.py, which trained the published checkpoint (per-window L1 + frame-difference L1;\n"
+    "--train-iter-embed drops the difference term, as train.py's train_iter_embed; configs/fgd_ae_ted_gesture.yml\n"
+    "has the published schedule). Settings: --config (without it the defaults, for the dataset's skeleton) and\n"
+    "--set KEY=VALUE; `--config-help` lists the keys. Writes <out>/fgd_net.safetensors (best validation loss), <out>/fgd_net_last.safetensors and\n"
     "<out>/metrics_ae.jsonl. Data-parallel as ha2g train (--nproc-per-node, torchrun, srun): batch_size is per\n"
     "process; the ranks' gradients of the summed loss are summed.",
     [](CLI::App& app) {
@@ -167,7 +170,11 @@ Command train_ae_cmd(
       auto no_progress = std::make_shared<bool>(false);
       auto config_help = std::make_shared<bool>(false);
       auto dist = std::make_shared<DistArgs>();
+      auto dataset = std::make_shared<std::string>();
+      auto iter_embed = std::make_shared<bool>(false);
       app.add_option("--data", o->data_dir, "dataset folder");
+      app.add_option("--dataset", *dataset, "skeleton the data must have (same as --set dataset=NAME)")
+          ->check(CLI::IsMember({"ted_expressive", "ted_gesture"}));
       app.add_option("--out", o->out_dir, "output folder");
       app.add_option("--config", *config, "YAML settings (AeConfig keys; see --config-help)");
       app.add_option("--set", *sets, "override one setting: KEY=VALUE (repeatable), e.g. --set batch_size=32");
@@ -180,11 +187,14 @@ Command train_ae_cmd(
       app.add_option("--threads", *threads, "CPU threads (0 = all cores)");
       app.add_flag("--fixed-leaky-slope", *fixed_slope,
                    "same as --set linear_leaky_slope=0.2 (default: the published 1.0, quirk fgd_leaky_slope1)");
+      app.add_flag("--train-iter-embed", *iter_embed,
+                   "EmbeddingNet: train.py's train_iter_embed loss, without the frame-difference term (same as --set "
+                   "pose_diff_loss=false; default: train_feature_extractor.py's, with it)");
       app.add_flag("--config-help", *config_help, "list the config keys with their defaults and exit");
       app.add_flag("--no-progress", *no_progress, "no progress bar");
       app.add_flag("-q,--quiet", o->quiet, "only the final summary line");
       add_dist_options(app, *dist);
-      return [o, config, sets, epochs, fixed_slope, threads, no_progress, config_help, dist]() {
+      return [o, config, sets, epochs, fixed_slope, threads, no_progress, config_help, dist, dataset, iter_embed]() {
         if (*config_help) {
           std::fputs(config_fields_help<AeConfig>().c_str(), stdout);
           return 0;
@@ -199,7 +209,12 @@ Command train_ae_cmd(
           opt.config = load_config_yaml<AeConfig>(*config);
           opt.config_source = *config;
         }
+        if (!dataset->empty()) {
+          apply_config_override(opt.config, "dataset=" + *dataset, "--dataset");
+          if (opt.config_source.empty()) opt.config_source = "--dataset";  // checked against the data's skeleton
+        }
         if (*fixed_slope) apply_config_override(opt.config, "linear_leaky_slope=0.2", "--fixed-leaky-slope");
+        if (*iter_embed) apply_config_override(opt.config, "pose_diff_loss=false", "--train-iter-embed");
         if (*epochs >= 0) apply_config_override(opt.config, "epochs=" + std::to_string(*epochs), "--epochs");
         for (const auto& kv : *sets) apply_config_override(opt.config, kv, "--set");
         opt.progress = !*no_progress && !opt.quiet;

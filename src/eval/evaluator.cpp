@@ -196,7 +196,7 @@ torch::Tensor generate_baseline_eval_batch(BaselineModel& model, const data::Bat
   return model->generate(in, eps.defined() ? eps.to(device) : eps);
 }
 
-EvalReport evaluate(HA2GModel& model, MotionAE& ae, std::shared_ptr<const data::Dataset> ds,
+EvalReport evaluate(HA2GModel& model, const FeatureNet& ae, std::shared_ptr<const data::Dataset> ds,
                     const std::vector<std::string>& model_words, const EvalOptions& opt) {
   require(bool(model), "evaluate", "missing model");
   model->eval();
@@ -208,7 +208,7 @@ EvalReport evaluate(HA2GModel& model, MotionAE& ae, std::shared_ptr<const data::
       ae, std::move(ds), model_words, opt);
 }
 
-EvalReport evaluate(BaselineModel& model, MotionAE& ae, std::shared_ptr<const data::Dataset> ds,
+EvalReport evaluate(BaselineModel& model, const FeatureNet& ae, std::shared_ptr<const data::Dataset> ds,
                     const std::vector<std::string>& model_words, const EvalOptions& opt) {
   require(bool(model), "evaluate", "missing model");
   model->eval();
@@ -218,7 +218,7 @@ EvalReport evaluate(BaselineModel& model, MotionAE& ae, std::shared_ptr<const da
       ae, std::move(ds), model_words, opt);
 }
 
-EvalReport evaluate(const ModelConfig& cfg, const BatchGenerator& generate, MotionAE& ae,
+EvalReport evaluate(const ModelConfig& cfg, const BatchGenerator& generate, const FeatureNet& ae,
                     std::shared_ptr<const data::Dataset> ds, const std::vector<std::string>& model_words,
                     const EvalOptions& opt) {
   const auto t_start = std::chrono::steady_clock::now();
@@ -226,8 +226,8 @@ EvalReport evaluate(const ModelConfig& cfg, const BatchGenerator& generate, Moti
   const Skeleton& sk = config_skeleton(cfg);
   require(ds->skeleton().name == sk.name, ds->dir(),
           "dataset skeleton '" + ds->skeleton().name + "' does not match the model's '" + sk.name + "'");
-  require(ae->options.pose_dim() == config_pose_dim(cfg), "autoencoder",
-          "FGD network is for pose dim " + std::to_string(ae->options.pose_dim()) + " but the model generates " +
+  require(ae.pose_dim() == config_pose_dim(cfg), "autoencoder",
+          "FGD network is for pose dim " + std::to_string(ae.pose_dim()) + " but the model generates " +
               std::to_string(cfg.pose_dim) + " (" + sk.name + "); use the autoencoder trained on this dataset");
   require(cfg.n_poses == 34, "evaluate", "the FGD network needs 34-frame windows, the model has n_poses " +
                                              std::to_string(cfg.n_poses));
@@ -270,7 +270,7 @@ EvalReport evaluate(const ModelConfig& cfg, const BatchGenerator& generate, Moti
   lo.limit = opt.limit;
   data::Loader loader(ds, lo);
 
-  ae->eval();
+  ae.module().eval();
   torch::NoGradGuard ng;
   auto gen = at::make_generator<at::CPUGeneratorImpl>(derive_seed(opt.seed, SeedStream::kEvaluation));
 
@@ -295,8 +295,8 @@ EvalReport evaluate(const ModelConfig& cfg, const BatchGenerator& generate, Moti
     auto target = b->poses.to(opt.device);
     const auto out = generate(*b, gen);
     l1_sum += torch::l1_loss(out, target).item<double>() * double(B);
-    real_f.push_back(ae->encode(target).to(torch::kCPU, torch::kFloat32));
-    gen_f.push_back(ae->encode(out).to(torch::kCPU, torch::kFloat32));
+    real_f.push_back(ae.encode(target).to(torch::kCPU, torch::kFloat32));
+    gen_f.push_back(ae.encode(out).to(torch::kCPU, torch::kFloat32));
 
     std::vector<std::vector<double>> onsets;
     for (int64_t i = 0; i < B; ++i) onsets.push_back(window_onsets(b->audio[i], opt.onsets));
@@ -336,6 +336,7 @@ EvalReport evaluate(const ModelConfig& cfg, const BatchGenerator& generate, Moti
                   {"diversity_pairs", opt.diversity_pairs},
                   {"diversity_groups", opt.diversity_groups},
                   {"reindexed_words", bool(vocab)},
+                  {"fgd_net", enum_name(ae.kind())},
                   {"dataset", ds->dir()}};
   return rep;
 }

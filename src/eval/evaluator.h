@@ -12,11 +12,11 @@
 
 #include "audio/features.h"
 #include "baselines/baseline_model.h"
+#include "baselines/feature_net.h"
 #include "eval/beat.h"
 #include "eval/metrics.h"
 #include "model/config.h"
 #include "model/discriminator.h"
-#include "model/motion_ae.h"
 #include "model/forward.h"
 #include "model/ha2g_model.h"
 
@@ -92,16 +92,17 @@ torch::Tensor generate_baseline_eval_batch(BaselineModel& model, const data::Bat
 using BatchGenerator = std::function<torch::Tensor(const data::Batch&, torch::Generator&)>;
 
 // Runs the protocol for any network described by `cfg` (its sizes, n_words, n_speakers) generating with
-// `generate` (in eval mode). Errors as below.
-EvalReport evaluate(const ModelConfig& cfg, const BatchGenerator& generate, MotionAE& ae,
+// `generate` (in eval mode). `ae` is the dataset's FGD network (MotionAE or EmbeddingNet: a MotionAE converts
+// implicitly). Errors as below.
+EvalReport evaluate(const ModelConfig& cfg, const BatchGenerator& generate, const FeatureNet& ae,
                     std::shared_ptr<const data::Dataset> dataset, const std::vector<std::string>& model_words,
                     const EvalOptions& opt);
 // Runs the protocol. The model and the autoencoder are put in eval mode. Error (never NaN) on: a split with
 // fewer than 2 usable windows, an autoencoder for another pose size, a dataset of another skeleton, a
 // speaker id out of range, a word vocabulary that does not fit the model.
-EvalReport evaluate(HA2GModel& model, MotionAE& ae, std::shared_ptr<const data::Dataset> dataset,
+EvalReport evaluate(HA2GModel& model, const FeatureNet& ae, std::shared_ptr<const data::Dataset> dataset,
                     const std::vector<std::string>& model_words, const EvalOptions& opt);
-EvalReport evaluate(BaselineModel& model, MotionAE& ae, std::shared_ptr<const data::Dataset> dataset,
+EvalReport evaluate(BaselineModel& model, const FeatureNet& ae, std::shared_ptr<const data::Dataset> dataset,
                     const std::vector<std::string>& model_words, const EvalOptions& opt);
 
 // Structural config keys an evaluation config must share with the model (ablation configs: holistic,

@@ -1,4 +1,4 @@
-// Model files: HA2GModel / MotionAE ⇄ safetensors with JSON metadata (strict, atomic).
+// Model files: HA2GModel / baselines / FGD networks ⇄ safetensors with JSON metadata (strict, atomic).
 #include "modelfile/model_file.h"
 
 #include <cstdlib>
@@ -137,18 +137,23 @@ ModelFileInfo read_model_file_info(const std::string& path, ModelConfig* config)
   return r.info;
 }
 
-void save_fgd_net_file(const std::string& path, MotionAE& net, const nlohmann::json& info) {
+void save_fgd_net_file(const std::string& path, const FeatureNet& net, const nlohmann::json& info) {
   std::map<std::string, std::string> meta;
   meta["format"] = kFgdNetFileFormat;
   meta["version"] = std::to_string(kModelFileVersion);
-  meta["pose_dim"] = std::to_string(net->options.pose_dim());
-  meta["latent_dim"] = std::to_string(net->options.latent_dim());
-  meta["linear_leaky_slope"] = nlohmann::json(net->options.linear_leaky_slope()).dump();
+  meta["net"] = enum_name(net.kind());
+  meta["pose_dim"] = std::to_string(net.pose_dim());
+  if (net.kind() == FgdNet::kMotionAE) {
+    meta["latent_dim"] = std::to_string(net.motion_ae()->options.latent_dim());
+    meta["linear_leaky_slope"] = nlohmann::json(net.motion_ae()->options.linear_leaky_slope()).dump();
+  } else {
+    meta["linear_leaky_slope"] = nlohmann::json(net.embedding_net()->options.linear_leaky_slope()).dump();
+  }
   meta["info"] = info.dump();
-  save_safetensors(path, for_storage(state_dict(*net), false), meta, /*digest=*/true);
+  save_safetensors(path, for_storage(state_dict(net.module()), false), meta, /*digest=*/true);
 }
 
-MotionAE load_fgd_net_file(const std::string& path, torch::Device device, nlohmann::json* info) {
+FeatureNet load_feature_net_file(const std::string& path, torch::Device device, nlohmann::json* info) {
   TensorFile tf = load_safetensors(path);
   check_file_format(tf, path, kFgdNetFileFormat);
   auto num = [&](const std::string& key) {
@@ -156,18 +161,34 @@ MotionAE load_fgd_net_file(const std::string& path, torch::Device device, nlohma
     if (!j.is_number()) fail(path, "metadata '" + key + "' must be a number");
     return j.get<double>();
   };
-  const double pd = num("pose_dim"), ld = num("latent_dim"), slope = num("linear_leaky_slope");
+  const std::string kind = tf.meta("net").empty() ? "motion_ae" : tf.meta("net");
+  const double pd = num("pose_dim"), slope = num("linear_leaky_slope");
   require(pd == 126 || pd == 27, path, "pose_dim must be 126 or 27");
-  require(ld >= 1 && ld <= 4096 && ld == std::floor(ld), path, "bad latent_dim");
-  MotionAE net(MotionAEOptions(int64_t(pd)).latent_dim(int64_t(ld)).linear_leaky_slope(slope));
-  load_state_dict(*net, tf.tensors, path);
+  require(slope >= 0 && slope <= 1, path, "linear_leaky_slope must be in [0, 1]");
+  FeatureNet net;
+  if (kind == "motion_ae") {
+    const double ld = num("latent_dim");
+    require(ld >= 1 && ld <= 4096 && ld == std::floor(ld), path, "bad latent_dim");
+    net = MotionAE(MotionAEOptions(int64_t(pd)).latent_dim(int64_t(ld)).linear_leaky_slope(slope));
+  } else if (kind == "embedding_net") {
+    net = EmbeddingNet(EmbeddingNetOptions(int64_t(pd), 1).mode(EmbedMode::Pose).linear_leaky_slope(slope));
+  } else {
+    fail(path, "metadata 'net' is '" + kind + "', not motion_ae or embedding_net");
+  }
+  load_state_dict(net.module(), tf.tensors, path);
   if (info) {
     auto j = model_meta_json(tf, "info", path, false);
     *info = j.is_null() ? nlohmann::json::object() : j;
   }
-  net->eval();
-  net->to(device);
+  net.module().eval();
+  net.module().to(device);
   return net;
+}
+
+MotionAE load_fgd_net_file(const std::string& path, torch::Device device, nlohmann::json* info) {
+  FeatureNet net = load_feature_net_file(path, device, info);
+  require(net.kind() == FgdNet::kMotionAE, path, "holds TED Gesture's EmbeddingNet, not a MotionAE");
+  return net.motion_ae();
 }
 
 std::string default_model_path() {

@@ -1,6 +1,7 @@
 // Our model file: the whole HA2GModel as safetensors (names audio.*, g1.*.., text.*, dis.*) with metadata
 // (format "ha2g-model", version, hint, config JSON, vocabularies, statistics, quirks, training info);
-// and the FGD feature-network file (MotionAE, format "ha2g-fgd-net"). Atomic writes, strict loads.
+// and the FGD feature-network file (format "ha2g-fgd-net": metadata "net" motion_ae = TED-Expressive's MotionAE,
+// embedding_net = TED Gesture's EmbeddingNet in pose mode). Atomic writes, strict loads.
 #pragma once
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "baselines/baseline_model.h"
+#include "baselines/feature_net.h"
 #include "model/config.h"
 #include "modelfile/model_meta.h"
 #include "model/discriminator.h"
@@ -51,8 +53,14 @@ ModelKind model_file_kind(const std::string& path);
 // Only the metadata (cheap: no model is built).
 ModelFileInfo read_model_file_info(const std::string& path, ModelConfig* config = nullptr);
 
-// FGD feature network (TED-Expressive MotionAE).
-void save_fgd_net_file(const std::string& path, MotionAE& net, const nlohmann::json& info = nlohmann::json::object());
+// FGD feature network files. Metadata: net (motion_ae | embedding_net; absent = motion_ae, the files written
+// before TED Gesture's network existed), pose_dim, latent_dim (motion_ae), linear_leaky_slope, info (JSON).
+void save_fgd_net_file(const std::string& path, const FeatureNet& net, const nlohmann::json& info = nlohmann::json::object());
+// Either kind, by the file's "net". Error (naming the file) for another format, a bad pose_dim / latent_dim /
+// slope, an unknown net, any missing / unexpected / mis-shaped / non-finite tensor.
+FeatureNet load_feature_net_file(const std::string& path, torch::Device device = torch::kCPU,
+                                 nlohmann::json* info = nullptr);
+// A MotionAE file only (Error for an EmbeddingNet one).
 MotionAE load_fgd_net_file(const std::string& path, torch::Device device = torch::kCPU, nlohmann::json* info = nullptr);
 
 // Default model location when --model is omitted: $HA2G_MODEL, then <exe dir>/../models/, <exe dir>/models/

@@ -1,5 +1,6 @@
 // Training loops (see trainer.h): the published train_epochs schedule for HA2G — validate, keep best and
-// periodic checkpoints, train one epoch — plus resume state and JSON-lines metrics; and MotionAE training.
+// periodic checkpoints, train one epoch — plus resume state and JSON-lines metrics; and FGD-network training
+// (MotionAE or TED Gesture's EmbeddingNet).
 #include "train/trainer.h"
 
 #include <ATen/CPUGeneratorImpl.h>
@@ -20,6 +21,7 @@
 #include "data/loader.h"
 #include "eval/evaluator.h"
 #include "eval/metrics.h"
+#include "baselines/options.h"
 #include "modelfile/model_file.h"
 #include "model/discriminator.h"
 #include "model/motion_ae.h"
@@ -31,6 +33,7 @@
 #include "train/losses.h"
 #include "train/train_step.h"
 #include "train/train_baseline.h"
+#include "train/train_embed.h"
 #include "train/trainer_common.h"
 
 namespace ha2g::train {
@@ -80,7 +83,7 @@ using ValFn = std::function<ValOutput(const data::Batch&, at::Generator&)>;
 // random stream alone. Data-parallel: each rank validates its shard (gen_fn makes the draws for the global
 // batch and keeps its rows, so they are one process's draws) and the sums are all-reduced.
 ValResult validate(torch::nn::Module& net, data::Loader& loader, uint64_t seed, int64_t epoch, torch::Device dev,
-                   MotionAE* ae, const ValFn& gen_fn, dist::DataParallel* dp) {
+                   const FeatureNet* ae, const ValFn& gen_fn, dist::DataParallel* dp) {
   net.eval();
   torch::NoGradGuard ng;
   at::Generator gen = at::make_generator<at::CPUGeneratorImpl>(derive_seed(seed, SeedStream::kValidation, uint64_t(epoch)));
@@ -95,8 +98,8 @@ ValResult validate(torch::nn::Module& net, data::Loader& loader, uint64_t seed, 
     l1 += torch::l1_loss(w.out, target).item<double>() * double(bs);
     huber += w.huber * double(bs);
     if (ae) {
-      real_f.push_back((*ae)->encode(target).to(torch::kCPU));
-      gen_f.push_back((*ae)->encode(w.out).to(torch::kCPU));
+      real_f.push_back(ae->encode(target).to(torch::kCPU));
+      gen_f.push_back(ae->encode(w.out).to(torch::kCPU));
     }
     v.n += bs;
   }
@@ -268,11 +271,10 @@ TrainSummary run_loop(const TrainOptions& o, const std::shared_ptr<const data::D
                    (long long)global_batch, o.dist.sync_bn ? ", BatchNorm statistics over all processes" : "");
   }
 
-  MotionAE ae{nullptr};
+  FeatureNet ae;
   if (!o.ae_path.empty()) {
-    ae = load_fgd_net_file(o.ae_path, dev);
-    ae->eval();
-    require(ae->options.pose_dim() == config_pose_dim(cfg), o.ae_path, "autoencoder pose_dim differs from the model's");
+    ae = load_feature_net_file(o.ae_path, dev);
+    require(ae.pose_dim() == config_pose_dim(cfg), o.ae_path, "autoencoder pose_dim differs from the model's");
   }
 
   Loaders loaders = make_loaders(ds, cfg, o, seed, rank, world);
@@ -572,18 +574,32 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
   require(cfg.dataset == ds->skeleton().name, where,
           "config dataset '" + cfg.dataset + "' does not match the data's skeleton '" + ds->skeleton().name + "'");
   require(cfg.batch_size >= 2, where, "batch_size must be ≥ 2 (BatchNorm batch statistics)");
-  // The TED Gesture FGD network (EmbeddingNet, pose mode) has its training iteration (train_step_embed) but
-  // no loop here yet: asking for it is an error rather than silently training a MotionAE.
-  require(cfg.net != FgdNet::kEmbeddingNet, where, "net: embedding_net is not trainable by train-ae yet (issue #13)");
   torch::Device dev = parse_device(o.device);
   auto dp = dist::DataParallel::from_env(o.dist, &dev, uint64_t(o.seed));
   const int rank = dp ? dp->rank() : 0, world = dp ? dp->world_size() : 1;
   const bool writer = rank == 0, quiet = o.quiet || !writer;
   if (writer) ensure_dir(o.out_dir);
   torch::manual_seed(o.seed);
-  MotionAE ae(MotionAEOptions(cfg.pose_dim).latent_dim(cfg.latent_dim).linear_leaky_slope(cfg.linear_leaky_slope));
-  ae->to(dev);
-  torch::optim::Adam adam(ae->parameters(), torch::optim::AdamOptions(cfg.learning_rate)
+  // The dataset's published FGD network (net: auto): MotionAE for TED-Expressive, EmbeddingNet in pose mode for
+  // TED Gesture; `net` chooses either for either skeleton.
+  const bool embed = fgd_net_kind(cfg) == FgdNet::kEmbeddingNet;
+  FeatureNet ae;
+  if (embed)
+    ae = EmbeddingNet(fgd_embedding_options(cfg));
+  else
+    ae = MotionAE(MotionAEOptions(cfg.pose_dim).latent_dim(cfg.latent_dim).linear_leaky_slope(cfg.linear_leaky_slope));
+  torch::nn::Module& net = ae.module();
+  net.to(dev);
+  // Summed over the batch. MotionAE: autoencoder_loss (train_feature_extractor_expressive.py). EmbeddingNet:
+  // train_feature_extractor.py's train_iter (per-window mean L1 + the same on frame differences), or with
+  // pose_diff_loss false train.py's train_iter_embed (L1 only). Validation as the published evaluate_testset:
+  // the same loss for MotionAE, eval_embed's L1 alone for EmbeddingNet.
+  auto ae_loss = [&](const torch::Tensor& x, bool training) {
+    auto recon = ae.reconstruct(x);
+    if (!embed) return autoencoder_loss(recon, x, cfg.cos_weight).loss;
+    return embed_recon_loss(recon, x, training && cfg.pose_diff_loss);
+  };
+  torch::optim::Adam adam(net.parameters(), torch::optim::AdamOptions(cfg.learning_rate)
                                                 .betas({cfg.adam_beta1, cfg.adam_beta2})
                                                 .eps(1e-8));
   // Data-parallel: the loss is a sum over the batch, so the ranks' gradients are summed (= one process
@@ -594,8 +610,8 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
                                  {"limit_val", o.limit_val}, {"sync_bn", o.dist.sync_bn}};
     dist::check_same_on_all_ranks(dp->group(), {{"options", dist::fingerprint(opts.dump())},
                                                 {"dataset", dataset_fingerprint(*ds)}});
-    dp->broadcast_module(*ae);  // after the check: another config would have other shapes
-    reduce = std::make_unique<dist::GradReducer>(dp->group(), ae->parameters(), /*average=*/false);
+    dp->broadcast_module(net);  // after the check: another config would have other shapes
+    reduce = std::make_unique<dist::GradReducer>(dp->group(), net.parameters(), /*average=*/false);
   }
 
   data::LoaderOptions lo;
@@ -622,17 +638,16 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
   if (writer) write_bytes_atomic(metrics_path, "");
 
   auto val_loss = [&]() {
-    ae->eval();
+    net.eval();
     torch::NoGradGuard ng;
     double s = 0;
     int64_t n = 0;
     val_loader.start_epoch(0);
     while (auto b = val_loader.next()) {
-      auto x = b->poses.to(dev);
-      s += autoencoder_loss(ae->forward(x).recon, x, cfg.cos_weight).loss.item<double>();  // summed over the batch
+      s += ae_loss(b->poses.to(dev), false).item<double>();  // summed over the batch
       n += b->size();
     }
-    ae->train();
+    net.train();
     if (dp) {
       auto t = dp->sum({s, double(n)});
       s = t[0];
@@ -644,28 +659,28 @@ AeTrainSummary run_ae_training(const AeTrainOptions& o) {
   AeTrainSummary sum;
   sum.best_val_loss = INFINITY;
   sum.first_val_loss = val_loss();
-  nlohmann::json base_info = {{"dataset", o.data_dir}, {"seed", o.seed}, {"trained_by", "ha2g train-ae"}, {"config", config_json(cfg)}};
+  nlohmann::json base_info = {{"dataset", o.data_dir}, {"seed", o.seed}, {"trained_by", "ha2g train-ae"}, {"config", config_json(cfg)},
+                               {"net", enum_name(fgd_net_kind(cfg))}};
   for (int64_t epoch = 0; epoch < cfg.epochs; ++epoch) {
     const auto t_epoch = Clock::now();
     // StepLR(step_size, gamma) stepped once per epoch.
     const double lr = cfg.learning_rate * std::pow(cfg.lr_gamma, double(epoch / cfg.lr_step_epochs));
     static_cast<torch::optim::AdamOptions&>(adam.param_groups()[0].options()).lr(lr);
-    ae->train();
+    net.train();
     train_loader.start_epoch(epoch);
     Progress bar("ae epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.epochs), train_loader.num_batches(),
                  o.progress && writer);
     double s = 0;
     int64_t n = 0;
     while (auto b = train_loader.next()) {
-      auto x = b->poses.to(dev);
       adam.zero_grad();
-      auto t = autoencoder_loss(ae->forward(x).recon, x, cfg.cos_weight);
-      require(torch::isfinite(t.loss).item<bool>(), "train-ae", "loss is not finite (diverged or bad data)");
+      auto loss = ae_loss(b->poses.to(dev), true);
+      require(torch::isfinite(loss).item<bool>(), "train-ae", "loss is not finite (diverged or bad data)");
       if (reduce) reduce->arm();
-      t.loss.backward();
+      loss.backward();
       if (reduce) reduce->finish();
       adam.step();
-      s += t.loss.item<double>();
+      s += loss.item<double>();
       n += b->size();
       bar.step(1, "loss " + fmt(s / double(n)));
     }

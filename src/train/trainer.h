@@ -21,7 +21,7 @@ struct TrainOptions {
   bool resume = false;             // continue from <out>/last.safetensors (Error when absent)
   int64_t seed = -1;               // -1 = config random_seed, or 0 when that is -1 too
   int64_t epochs = -1;             // -1 = config epochs
-  std::string ae_path;             // FGD feature network (MotionAE file); empty = validation loss only
+  std::string ae_path;             // FGD feature network file (either kind); empty = validation loss only
   int64_t limit_train = 0;         // use only the first N training / validation windows (0 = all)
   int64_t limit_val = 0;
   int workers = -1;                // loader threads (-1 = config loader_workers)
@@ -84,7 +84,8 @@ struct AeTrainSummary {
   std::string line() const;
 };
 
-// Trains the motion autoencoder (DESIGN §6.6, §14) on the dataset's training split; validates on the val
+// Trains the FGD network (DESIGN §6.6, §14; config `net`: the dataset's MotionAE / EmbeddingNet) on the
+// dataset's training split; validates on the val
 // split each epoch; writes <out>/fgd_net.safetensors (best validation loss) and <out>/fgd_net_last.safetensors
 // (FGD-net files, infer/model_file.h) and <out>/metrics_ae.jsonl.
 AeTrainSummary run_ae_training(const AeTrainOptions& opt);
