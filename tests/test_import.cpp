@@ -468,6 +468,46 @@ TEST(Import, FgdAutoencoderCheckpoint) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/y.safetensors"));
 }
 
+TEST(Import, TedGestureFgdCheckpoint) {
+  // What train_feature_extractor.py saves: {'args', 'epoch', 'pose_dim': 27, 'gen_dict'} of
+  // EmbeddingNet(args, 27, 34, None, None, None, mode='pose').
+  std::string dir = test::temp_dir("imp_tg_ae");
+  torch::manual_seed(5);
+  EmbeddingNet net(EmbeddingNetOptions(27, 1).mode(EmbedMode::Pose));
+  StateDict sd = state_dict(*net);
+  const std::string in = dir + "/gesture_autoencoder_checkpoint_best.bin";
+  save_like_torch(in, "gen_dict", sd, 27);
+  convert::ImportSummary s = convert::import_checkpoint(in, dir + "/tg.safetensors", {});
+  EXPECT_EQ(s.kind, "ae");
+  EXPECT_EQ(s.tensors, int64_t(sd.size()));
+  FeatureNet back = load_feature_net_file(dir + "/tg.safetensors");
+  ASSERT_EQ(back.kind(), FgdNet::kEmbeddingNet);
+  StateDict got = state_dict(back.module());
+  ASSERT_EQ(got.size(), sd.size());
+  for (const auto& [k, t] : sd) EXPECT_TRUE(torch::equal(got.at(k), t)) << k;
+  // train.py with config/gesture_autoencoder.yml saves the vocabularies too: args.model says what it is.
+  save_like_torch(dir + "/train_py.bin", {{"gen_dict", sd}, {"dis_dict", std::nullopt}}, 27, [&](P& p) {
+    p.str("args").glob("argparse", "Namespace").op(')').op('\x81').op('}').mark();
+    p.str("model").str("gesture_autoencoder").op('u').op('b');
+    p.str("lang_model");
+    pickle_vocab(p, "words", {"<pad>", "<sos>", "<eos>", "<unk>"});
+  });
+  EXPECT_EQ(convert::import_checkpoint(dir + "/train_py.bin", dir + "/tg2.safetensors", {}).kind, "ae");
+  EXPECT_EQ(load_feature_net_file(dir + "/tg2.safetensors").kind(), FgdNet::kEmbeddingNet);
+  // Refused, nothing written: a tensor the network lacks, a missing one, another pose size.
+  StateDict extra = sd;
+  extra["pose_encoder.extra.weight"] = torch::ones({2});
+  save_like_torch(dir + "/extra.bin", "gen_dict", extra, 27);
+  EXPECT_THROW(convert::import_checkpoint(dir + "/extra.bin", dir + "/no.safetensors", {}), Error);
+  StateDict missing = sd;
+  missing.erase("decoder.pre_net.0.weight");
+  save_like_torch(dir + "/missing.bin", "gen_dict", missing, 27);
+  EXPECT_THROW(convert::import_checkpoint(dir + "/missing.bin", dir + "/no.safetensors", {}), Error);
+  save_like_torch(dir + "/dim.bin", "gen_dict", sd, 30);
+  EXPECT_THROW(convert::import_checkpoint(dir + "/dim.bin", dir + "/no.safetensors", {}), Error);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/no.safetensors"));
+}
+
 TEST(Import, BaselineCheckpointsOfEveryKind) {
   const std::string dir = test::temp_dir("imp_baseline");
   // Small sizes (the published literals are config keys with those defaults); the same numbers go into args.

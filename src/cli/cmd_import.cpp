@@ -15,7 +15,8 @@ Command cmd(
      "ha2g import ted_expressive_hierarchy_checkpoint_best.bin --out ted_expressive.safetensors"},
     "Import a published checkpoint (ted_expressive_hierarchy_checkpoint_best.bin, ted_gesture_hierarchy_checkpoint_best.bin,\n"
     "a baseline's (seq2seq, speech2gesture, joint_embedding, multimodal_context: gen_dict + dis_dict, args.model) or the\n"
-    "FGD autoencoder checkpoint_best.bin) into our model file, without Python. The pickle inside is read by a\n"
+    "FGD network checkpoint: TED-Expressive's checkpoint_best.bin, TED Gesture's gesture_autoencoder_checkpoint_best.bin)\n"
+    "into our model / FGD-net file, without Python. The pickle inside is read by a\n"
     "restricted interpreter that never executes code. Defaults reproduce the published loader, including every level\n"
     "using the last level's word embedding (--own-embeddings keeps each level's). --info only lists the contents.",
     [](CLI::App& app) {
@@ -26,7 +27,7 @@ Command cmd(
       auto a = std::make_shared<Args>();
       app.add_option("checkpoint", a->in, "published .bin checkpoint (PyTorch zip)")->required();
       app.add_option("--out,-o", a->out, "output file (.safetensors): our model file, or FGD-net file for --kind ae");
-      app.add_option("--kind", a->kind, "auto | ha2g (generator checkpoint) | baseline (a baseline's checkpoint) | ae (FGD autoencoder)")
+      app.add_option("--kind", a->kind, "auto | ha2g (generator checkpoint) | baseline (a baseline's checkpoint) | ae (FGD network: MotionAE or TED Gesture's EmbeddingNet)")
           ->check(CLI::IsMember({"auto", "ha2g", "baseline", "ae"}));
       app.add_flag("--info", a->info, "print what is inside (args, vocabularies, state dicts) and write nothing");
       app.add_flag("--tensors", a->tensors, "with --info: list every tensor (aliases marked)");

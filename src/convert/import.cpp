@@ -10,6 +10,7 @@
 #include "model/discriminator.h"
 #include "model/model_size.h"
 #include "model/motion_ae.h"
+#include "baselines/feature_net.h"
 #include "model/ha2g_model.h"
 
 namespace ha2g::convert {
@@ -153,7 +154,12 @@ std::string detect_kind(const PublishedCheckpoint& ck) {
   if (levels) return "ha2g";
   // The baselines' train.py saves the vocabularies with gen_dict; train_feature_extractor.py saves none (and
   // its TED-Expressive config even says model: multimodal_context, so args.model cannot tell them apart).
-  if (ck.state_dicts.count("gen_dict")) return ck.lang.present ? "baseline" : "ae";
+  // train.py with config/gesture_autoencoder.yml saves the TED Gesture FGD network with the vocabularies:
+  // args.model names it.
+  if (ck.state_dicts.count("gen_dict")) {
+    if (ck.args.is_object() && ck.args.contains("model") && ck.args["model"] == "gesture_autoencoder") return "ae";
+    return ck.lang.present ? "baseline" : "ae";
+  }
   fail(ck.source, "neither gen_dict_1.. (HA2G generator) nor gen_dict (baseline or FGD autoencoder) found: not a published HA2G checkpoint");
 }
 
@@ -270,13 +276,19 @@ ImportSummary import_checkpoint(const std::string& in, const std::string& out, c
                              {"epoch", ck.epoch},
                              {"published_args", ck.args}};
   if (s.kind == "ae") {
-    int64_t pose_dim = ck.pose_dim > 0 ? ck.pose_dim : ck.args.value("pose_dim", int64_t(126));
-    int64_t latent = ck.args.value("latent_dim", int64_t(128));
-    if (pose_dim != 126)
+    // pose_dim 126: train_feature_extractor_expressive.py's MotionAE; 27: train_feature_extractor.py's
+    // EmbeddingNet(args, 27, n_poses, None, None, None, mode='pose') (TED Gesture; the evaluator's branches).
+    const int64_t pose_dim = ck.pose_dim > 0 ? ck.pose_dim : ck.args.value("pose_dim", int64_t(126));
+    FeatureNet net;  // published LeakyReLU slope 1.0 (quirk default)
+    if (pose_dim == 126)
+      net = MotionAE(MotionAEOptions(pose_dim).latent_dim(ck.args.value("latent_dim", int64_t(128))));
+    else if (pose_dim == 27)
+      net = EmbeddingNet(EmbeddingNetOptions(pose_dim, 1).mode(EmbedMode::Pose));
+    else
       fail(in, "FGD network with pose_dim " + std::to_string(pose_dim) +
-                   ": only the TED-Expressive MotionAE (126) is supported (TED Gesture uses Trimodal's EmbeddingNet)");
-    MotionAE net(MotionAEOptions(pose_dim).latent_dim(latent));  // published LeakyReLU slope 1.0 (quirk default)
-    std::set<std::string> expected = names_of(*net);
+                   ": neither 126 (TED-Expressive MotionAE) nor 27 (TED Gesture EmbeddingNet)");
+    const char* what = pose_dim == 126 ? "MotionAE" : "EmbeddingNet (pose mode)";
+    std::set<std::string> expected = names_of(net.module());
     StateDict sd;
     std::vector<std::string> unknown;
     for (const auto& [k, t] : ck.state_dicts.at("gen_dict")) {
@@ -284,9 +296,11 @@ ImportSummary import_checkpoint(const std::string& in, const std::string& out, c
       else if (!ck.aliases.count("gen_dict." + k)) unknown.push_back(k);
       else ++s.aliases_dropped;
     }
-    if (!unknown.empty()) fail(in, "gen_dict has tensors the MotionAE does not have: " + unknown.front() + (unknown.size() > 1 ? ", ..." : ""));
-    load_state_dict(*net, sd, in);
-    net->eval();
+    if (!unknown.empty())
+      fail(in, std::string("gen_dict has tensors the ") + what + " does not have: " + unknown.front() +
+                   (unknown.size() > 1 ? ", ..." : ""));
+    load_state_dict(net.module(), sd, in);  // strict: missing / mis-shaped / non-finite tensors
+    net.module().eval();
     for (const auto& [k, t] : sd) s.values += t.numel();
     s.tensors = int64_t(sd.size());
     save_fgd_net_file(out, net, training);

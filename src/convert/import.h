@@ -1,6 +1,7 @@
 // Import of published checkpoints into our files: a HA2G generator checkpoint (gen_dict_1..L, audio_dict,
 // text_dict, dis_dict) or a baseline's (gen_dict, dis_dict, the vocabularies; kind from args.model) → our
-// model file (modelfile/model_file.h); the FGD autoencoder checkpoint (gen_dict only) → our FGD-net file.
+// model file (modelfile/model_file.h); an FGD network checkpoint (gen_dict only: TED-Expressive's MotionAE or,
+// pose_dim 27, TED Gesture's gesture_autoencoder_checkpoint_best.bin EmbeddingNet) → our FGD-net file.
 // Published names map 1:1 after prefixing (gen_dict_k → gk., audio_dict → audio., text_dict → text.,
 // dis_dict → dis., a baseline's gen_dict → gen.); the weight-norm aliases net.0/net.4 are verified to share storage with
 // conv1/conv2 and dropped (DESIGN §11). Config from `args`, vocabularies from the Vocab objects.
