@@ -365,6 +365,37 @@ TEST(Evaluate, TinyModelEndToEnd) {
   std::filesystem::remove_all(std::filesystem::path(dir).parent_path());
 }
 
+TEST(Evaluate, TedGestureWithTheEmbeddingNet) {
+  // The published TED Gesture FGD network (EmbeddingNet, pose mode) behind the same protocol: its 32-d
+  // features of the real and generated windows.
+  torch::manual_seed(6);
+  auto dir = tiny_dataset(test::temp_dir("eval_tg") + "/ds", 16, ted_gesture());
+  auto ds = data::Dataset::open(dir);
+  ModelConfig cfg;
+  cfg.dataset = "ted_gesture";
+  cfg.n_words = ds->meta().words.size();
+  cfg.n_speakers = ds->meta().speakers.size();
+  resolve_config(cfg);
+  FeatureNet ae = EmbeddingNet(EmbeddingNetOptions(27, 1).mode(EmbedMode::Pose));
+  EXPECT_EQ(ae.feature_dim(), 32);
+  EvalOptions o = tiny_options(2);
+  auto truth = [](const data::Batch& b, torch::Generator&) { return b.poses; };
+  auto moved = [](const data::Batch& b, torch::Generator&) { return b.poses * 4.0 + 0.3; };
+  auto same = evaluate(cfg, truth, ae, ds, {}, o);
+  auto off = evaluate(cfg, moved, ae, ds, {}, o);
+  EXPECT_EQ(off.windows, 16);
+  EXPECT_EQ(off.settings["fgd_net"], "embedding_net");
+  EXPECT_GT(off.fgd.value, 1e-4);
+  EXPECT_LT(std::abs(same.fgd.value), 0.01 * off.fgd.value);  // the same windows: the same features
+  EXPECT_GT(off.feat_dist, 0.0);
+  // A network for the other skeleton is refused either way round.
+  EXPECT_THROW(evaluate(cfg, truth, FeatureNet(MotionAE(MotionAEOptions(126))), ds, {}, o), Error);
+  auto ex = data::Dataset::open(tiny_dataset(test::temp_dir("eval_tg_ex") + "/ex", 8));
+  ModelConfig ecfg = tiny_config(*ex, 1);
+  resolve_config(ecfg);
+  EXPECT_THROW(evaluate(ecfg, truth, ae, ex, {}, o), Error);
+}
+
 TEST(Compare, HA2GAndTheFourBaselinesOnTheSameWindows) {
   torch::manual_seed(4);
   auto dir = tiny_dataset(test::temp_dir("eval_cmp") + "/ds", 20);

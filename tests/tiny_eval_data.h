@@ -1,7 +1,9 @@
-// Test data shared by the data, evaluation and user-study suites: click audio, a tiny dataset of validation
-// windows written directly, and a small model config for it.
+// Test data shared by the data, evaluation, FGD-network and user-study suites: click audio, a tiny dataset
+// written directly (no synthesis, no build) on either skeleton, and a small model config for it.
 #pragma once
 #include <torch/torch.h>
+
+#include <ATen/CPUGeneratorImpl.h>
 
 #include <cmath>
 #include <string>
@@ -24,33 +26,50 @@ inline std::vector<float> click_track(const std::vector<double>& times, double d
   return y;
 }
 
-// TED-Expressive dataset metadata with the skeleton's published means and angle statistics (no words,
-// speakers or counts: callers add theirs).
-inline data::DatasetMeta ted_meta() {
-  const Skeleton& sk = ted_expressive();
-  data::DatasetMeta m;
-  m.skeleton = sk.name;
-  m.norm_mean_dir_vec = m.stats.mean_dir_vec = sk.mean_dir_vec;
-  m.norm_mean_pose = m.stats.mean_pose = sk.mean_pose;
-  m.stats.avg_angle = sk.avg_angle;
-  m.stats.var_angle = sk.var_angle;
-  m.stats.change_angle = sk.change_angle;
-  return m;
+// Dataset metadata carrying `sk`'s tables (mean pose and direction vectors, angle statistics), no vocabularies.
+inline data::DatasetMeta skeleton_meta(const Skeleton& sk) {
+  data::DatasetMeta meta;
+  meta.skeleton = sk.name;
+  meta.norm_mean_dir_vec = sk.mean_dir_vec;
+  meta.norm_mean_pose = sk.mean_pose;
+  meta.stats.mean_dir_vec = sk.mean_dir_vec;
+  meta.stats.mean_pose = sk.mean_pose;
+  meta.stats.avg_angle = sk.avg_angle;
+  meta.stats.var_angle = sk.var_angle;
+  meta.stats.change_angle = sk.change_angle;
+  return meta;
 }
 
-// A tiny dataset written directly: `n_val` validation windows of random motion and click audio.
-inline std::string tiny_dataset(const std::string& dir, int64_t n_val) {
-  const auto& sk = ted_expressive();
+// TED-Expressive metadata with the skeleton's published means and angle statistics.
+inline data::DatasetMeta ted_meta() { return skeleton_meta(ted_expressive()); }
+
+// `n_val` validation and `n_train` training windows of `sk` with click audio. Motion: random noise (σ 0.1), or
+// with `smooth` one sine per window (0.3–1 Hz, random phase) spread over the coordinates with fixed amplitudes
+// (≤ 0.3) and phase offsets: what an autoencoder can learn.
+inline std::string tiny_dataset(const std::string& dir, int64_t n_val, const Skeleton& sk = ted_expressive(),
+                                int64_t n_train = 0, bool smooth = false) {
   data::DatasetWriter w(dir, true);
-  data::DatasetMeta meta = ted_meta();
+  data::DatasetMeta meta = skeleton_meta(sk);
   for (const char* word : {"hello", "world", "gesture"}) meta.words.add(word);
   meta.speakers.add("spk_a");
   meta.speakers.add("spk_b");
   const auto& g = meta.geometry;
   auto gen = at::detail::createCPUGenerator(11);
-  for (int64_t i = 0; i < n_val; ++i) {
+  // Smooth motion: every coordinate swings with its own amplitude and phase offset (the same in every
+  // window), at a frequency and phase drawn per window: two numbers per window to encode.
+  auto shape_gen = at::detail::createCPUGenerator(12);
+  auto amp = torch::rand({1, sk.pose_dim()}, shape_gen, torch::kFloat64) * 0.3;
+  auto offset = torch::rand({1, sk.pose_dim()}, shape_gen, torch::kFloat64) * 2 * M_PI;
+  for (int64_t i = 0; i < n_val + n_train; ++i) {
     data::WindowRecord r;
-    r.dir_vec = (torch::randn({g.window_frames, sk.pose_dim()}, gen) * 0.1).to(torch::kFloat32);
+    if (smooth) {
+      auto t = torch::arange(g.window_frames, torch::kFloat64).unsqueeze(1) / g.fps;
+      const double f = 0.3 + 0.7 * torch::rand({1}, gen, torch::kFloat64).item<double>();
+      const double ph = 2 * M_PI * torch::rand({1}, gen, torch::kFloat64).item<double>();
+      r.dir_vec = (amp * torch::sin(2 * M_PI * f * t + ph + offset)).to(torch::kFloat32);
+    } else {
+      r.dir_vec = (torch::randn({g.window_frames, sk.pose_dim()}, gen) * 0.1).to(torch::kFloat32);
+    }
     r.keypoints = torch::zeros({g.window_frames, sk.n_joints, 3});
     auto clicks = click_track({0.3 + 0.1 * double(i % 5), 1.1, 2.0}, double(g.window_audio) / 16000.0);
     r.audio = torch::tensor(clicks).narrow(0, 0, g.window_audio).to(torch::kFloat16);
@@ -65,7 +84,7 @@ inline std::string tiny_dataset(const std::string& dir, int64_t n_val) {
     r.start_time = 0;
     r.end_time = double(g.window_frames) / g.fps;
     r.words = {{"hello", 0.1, 0.4}, {"world", 0.5, 0.9}};
-    w.add(1, r);
+    w.add(i < n_val ? 1 : 0, r);
   }
   w.finish(meta);
   return dir;
