@@ -75,24 +75,20 @@ std::string sf_format_name(int format) {
 // recording cut short) without an error, up to the end of the file; it reports the mismatch only in its
 // log, as "data : <declared> (should be <present>)". That becomes a warning: the gestures are for the part
 // that is there, and the user should know the file is not what its header says.
-std::optional<std::string> short_data_chunk(SNDFILE* f, int rate, int channels, int format) {
-  if ((format & SF_FORMAT_TYPEMASK) != SF_FORMAT_WAV || rate <= 0 || channels <= 0) return std::nullopt;
+std::optional<std::string> short_data_chunk(SNDFILE* f, int64_t frames, int rate, int format) {
+  if ((format & SF_FORMAT_TYPEMASK) != SF_FORMAT_WAV || rate <= 0 || frames <= 0) return std::nullopt;
   char log[8192] = {};
   sf_command(f, SFC_GET_LOG_INFO, log, sizeof log - 1);
   const char* p = std::strstr(log, "\ndata : ");
   long long declared = 0, present = 0;
   if (!p || std::sscanf(p, "\ndata : %lld (should be %lld)", &declared, &present) != 2 || declared <= present ||
-      present < 0)
+      present <= 0)
     return std::nullopt;
-  const int bytes = (format & SF_FORMAT_SUBMASK) == SF_FORMAT_PCM_U8 || (format & SF_FORMAT_SUBMASK) == SF_FORMAT_PCM_S8 ? 1
-                    : (format & SF_FORMAT_SUBMASK) == SF_FORMAT_PCM_16                                                ? 2
-                    : (format & SF_FORMAT_SUBMASK) == SF_FORMAT_PCM_24                                                ? 3
-                    : (format & SF_FORMAT_SUBMASK) == SF_FORMAT_DOUBLE                                                ? 8
-                                                                                                                      : 4;
-  const double per_s = double(rate) * channels * bytes;
+  // `frames` is what the present bytes hold (libsndfile's count), so the declared length scales from it.
+  const double held_s = double(frames) / rate, declared_s = held_s * (double(declared) / double(present));
   char msg[200];
   std::snprintf(msg, sizeof msg, "truncated: the header declares %.2f s of audio, the file holds %.2f s; using what is there",
-                double(declared) / per_s, double(present) / per_s);
+                declared_s, held_s);
   return std::string(msg);
 }
 
@@ -125,7 +121,7 @@ class SndfileSource : public AudioDecoder {
     // libsndfile says SF_COUNT_MAX (or a value no file can hold) when the length is unknown.
     in.frames = s->sf_.frames >= 0 && s->sf_.frames < (sf_count_t(1) << 48) ? int64_t(s->sf_.frames) : -1;
     in.rounding = OffsetRounding::kTruncate;
-    if (auto w = short_data_chunk(s->f_.get(), in.sample_rate, in.channels, s->sf_.format)) in.warnings.push_back(*w);
+    if (auto w = short_data_chunk(s->f_.get(), in.frames, in.sample_rate, s->sf_.format)) in.warnings.push_back(*w);
     return s;
   }
   const AudioStreamInfo& info() const override { return info_; }

@@ -252,8 +252,10 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
       group_text = torch::tensor(slots_all, torch::kInt64).view({G, n_poses});
       group_audio = encode_window_audio(model, slices.to(dev), vid.repeat({G}));
       group_text_feat.clear();
-      if (uses_text)
-        for (int k = 0; k < L; ++k) group_text_feat.push_back(model->generator(k)->text_encoder(group_text.to(dev)));
+      if (uses_text) {
+        const torch::Tensor text_dev = group_text.to(dev);  // one copy for the six levels
+        for (int k = 0; k < L; ++k) group_text_feat.push_back(model->generator(k)->text_encoder(text_dev));
+      }
     }
     torch::Tensor text = group_text.narrow(0, i - g0, 1);
     WindowInputs in;
