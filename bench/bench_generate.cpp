@@ -50,6 +50,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     use_all_cores(threads);
+    reuse_freed_memory();  // as ha2g generate
     if (kern != "best") {
       const kernels::Isa isa = kern == "avx512" ? kernels::Isa::Avx512
                                : kern == "avx2" ? kernels::Isa::Avx2

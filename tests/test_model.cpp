@@ -398,7 +398,7 @@ TEST(FastGru, KernelsOfEveryInstructionSetMatchAReference) {
     const GruKernels* k = gru_kernels_for(isa);
     if (!k) continue;  // this CPU lacks it (the portable kernels always exist)
     ++tested;
-    for (int64_t R : {1, 2, 3, 4, 5, 34})
+    for (int64_t R : {1, 2, 3, 4, 5, 8, 16, 34, 49, 100})
       for (int64_t N : {1, 7, 900})
         for (int64_t K : {3, 17, 300}) {
           const int64_t ldw = K + 5;  // a row stride wider than the row
@@ -414,7 +414,9 @@ TEST(FastGru, KernelsOfEveryInstructionSetMatchAReference) {
               for (int64_t q = 0; q < K; ++q) s += double(x[size_t(r * K + q)]) * w[size_t(n * ldw + q)];
               worst = std::max(worst, std::abs(s - y[size_t(r * N + n)]) / (1.0 + std::sqrt(double(K))));
             }
-          EXPECT_LT(worst, 2e-6) << k->name << " R " << R << " N " << N << " K " << K;
+          // Few rows: lane-wise partial sums (tighter); many rows: one k-ordered sum per output, as
+          // OpenBLAS's sgemm micro-kernels (the stock path) accumulate.
+          EXPECT_LT(worst, R >= 2 * k->pad ? 6e-6 : 2e-6) << k->name << " R " << R << " N " << N << " K " << K;
         }
     for (int64_t H : {1, 8, 300}) {
       std::vector<float> gi(size_t(3 * H + k->pad)), gh(size_t(3 * H + k->pad)), h(size_t(H + k->pad)), out(size_t(H + k->pad));

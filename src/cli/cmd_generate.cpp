@@ -55,6 +55,7 @@ void add_common(CLI::App& app, CommonArgs& a) {
 int finish(const CommonArgs& a, const std::vector<float>& samples, const ResolvedWords& words,
            const nlohmann::json& audio_info) {
   use_all_cores(a.threads);
+  reuse_freed_memory();
   PipelineOptions p = a.p;
   p.formats = parse_formats(a.formats);
   p.bone_lengths = parse_bone_lengths(a.bone_lengths);

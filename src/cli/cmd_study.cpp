@@ -49,6 +49,7 @@ int run_make(const MakeArgs& a) {
   require(!a.models.empty(), "--models", "no model given");
   require(a.data.empty() != a.audio.empty(), "study make", "give either --data DIR or --audio FILES");
   use_all_cores(a.threads);
+  reuse_freed_memory();
   const torch::Device dev = parse_device(a.device);
   const BoneLengths lengths = parse_bone_lengths(a.bone_lengths);
   torch::NoGradGuard ng;

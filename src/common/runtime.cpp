@@ -48,6 +48,7 @@ void reuse_freed_memory() {
   // 21 -> 55 at batch 64, +80 MB peak RSS at batch 32; a full-size training iteration (batch 8, after the
   // warm-up) 2.65 -> 2.25 s at the same peak RSS. glibc had been unmapping the activations and faulting
   // them in again batch after batch (a quarter of evaluate's time was in the kernel's page-fault path).
+  // bench_generate (full size, 60 s, 2 threads), interleaved runs: 12 % faster, peak RSS 487 -> 479 MB.
   mallopt(M_MMAP_MAX, 0);              // every block from the heap (the mmap threshold caps at 32 MB)
   mallopt(M_TRIM_THRESHOLD, 1 << 30);  // and freed heap memory stays for the next batch
 }

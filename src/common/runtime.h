@@ -16,7 +16,8 @@ void use_all_cores(int n = 0);
 
 // Keeps freed large blocks in the process for reuse (glibc malloc) instead of returning each to the
 // system and faulting it in again on the next batch: for commands that run the same large batches over
-// and over (train, train-ae, evaluate, compare). Costs some resident memory.
+// and over (train, train-ae, evaluate, compare) and for generation, whose chunks allocate the same
+// activations chunk after chunk (generate, say, serve, study).
 void reuse_freed_memory();
 
 // Where files that ship with ha2g (`name` = "models", "web") are looked for, in order: <exe dir>/../<name>,

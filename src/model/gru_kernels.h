@@ -12,6 +12,8 @@ struct GruKernels {
   // y[r][n] = (accumulate ? y[r][n] : 0) + (bias ? bias[n] : 0) + Σ_k x[r][k]·w[n][k]  for r < R, n < N:
   // x is R rows of K floats (row stride ldx), w the row-major weight as torch stores it (row stride ldw;
   // no repacking, so the model's weights are used in place and not duplicated), y has row stride ldy.
+  // Few rows (R < 2·pad: the recurrence) sum lane-wise partial dot products; more rows (a layer's input
+  // projection) pack x's rows as columns in a per-thread buffer and sum each output in k order.
   void (*linear)(const float* x, int64_t ldx, int64_t R, const float* w, int64_t ldw, int64_t N, int64_t K,
                  const float* bias,
                  bool accumulate, float* y, int64_t ldy);

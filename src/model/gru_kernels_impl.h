@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <vector>
 
 #include "model/gru_kernels.h"
 
@@ -109,11 +110,82 @@ TileFn tile_fn(int rb, int nb) {
   }
 }
 
+// Many rows (a layer's input projection: the 34 frames of a window, or more at batch > 1): y's tile
+// as outer products. The rows of x are packed as columns (K × kOpRows, zero past R), and each weight
+// value multiplies a whole vector of rows, so no horizontal sums are needed and every weight is read
+// once per block of kOpRows rows. Twice the dot-product tiles' rate on AVX-512 (34×600 → 900: 38 →
+// ~75 GMAC/s on one core). Each output is the k-ordered sum of its products, then + bias.
+constexpr int kOpVecs = 3;                  // vectors of rows per block
+constexpr int kOpRows = kOpVecs * VL;       // rows per block
+constexpr int kOpNb = VL >= 16 ? 8 : 4;     // weight rows per tile: kOpNb · kOpVecs accumulators
+
+template <int NB>
+inline void outer_tile(const float* xT, const float* w, int64_t ldw, int64_t K, float* out) {
+  vf acc[NB][kOpVecs];
+  for (int j = 0; j < NB; ++j)
+    for (int v = 0; v < kOpVecs; ++v) acc[j][v] = vf{};
+  for (int64_t k = 0; k < K; ++k) {
+    vf xv[kOpVecs];
+    for (int v = 0; v < kOpVecs; ++v) xv[v] = loadu(xT + k * kOpRows + v * VL);
+    for (int j = 0; j < NB; ++j) {
+      const vf s = splat(w[j * ldw + k]);
+      for (int v = 0; v < kOpVecs; ++v) acc[j][v] += s * xv[v];
+    }
+  }
+  for (int j = 0; j < NB; ++j)
+    for (int v = 0; v < kOpVecs; ++v) storeu(out + j * kOpRows + v * VL, acc[j][v]);
+}
+
+using OuterFn = void (*)(const float*, const float*, int64_t, int64_t, float*);
+OuterFn outer_fn(int nb) {
+  switch (nb) {
+    case 1: return &outer_tile<1>;
+    case 2: return &outer_tile<2>;
+    case 3: return &outer_tile<3>;
+#if HA2G_KERNEL_VL >= 16
+    case 4: return &outer_tile<4>;
+    case 5: return &outer_tile<5>;
+    case 6: return &outer_tile<6>;
+    case 7: return &outer_tile<7>;
+    default: return &outer_tile<8>;
+#else
+    default: return &outer_tile<4>;
+#endif
+  }
+}
+
+void linear_outer(const float* x, int64_t ldx, int64_t R, const float* w, int64_t ldw, int64_t N, int64_t K,
+                  const float* bias, bool accumulate, float* y, int64_t ldy) {
+  // One packing buffer per thread (the two GRU directions run on two threads), K · kOpRows floats.
+  thread_local std::vector<float> xt;
+  if (xt.size() < size_t(K * kOpRows)) xt.resize(size_t(K * kOpRows));
+  float tile_out[kOpNb * kOpRows];
+  for (int64_t r0 = 0; r0 < R; r0 += kOpRows) {
+    const int64_t rows = R - r0 < kOpRows ? R - r0 : kOpRows;
+    for (int64_t i = 0; i < kOpRows; ++i) {
+      const float* xr = x + (r0 + i) * ldx;
+      for (int64_t k = 0; k < K; ++k) xt[size_t(k * kOpRows + i)] = i < rows ? xr[k] : 0.f;
+    }
+    for (int64_t n0 = 0; n0 < N; n0 += kOpNb) {
+      const int nb = int(N - n0 < kOpNb ? N - n0 : kOpNb);
+      outer_fn(nb)(xt.data(), w + n0 * ldw, ldw, K, tile_out);
+      for (int j = 0; j < nb; ++j) {
+        const float b = bias ? bias[n0 + j] : 0.f;
+        for (int64_t i = 0; i < rows; ++i) {
+          float* o = y + (r0 + i) * ldy + n0 + j;
+          *o = ((accumulate ? *o : 0.f) + b) + tile_out[j * kOpRows + i];
+        }
+      }
+    }
+  }
+}
+
 void linear(const float* x, int64_t ldx, int64_t R, const float* w, int64_t ldw, int64_t N, int64_t K, const float* bias,
             bool accumulate, float* y, int64_t ldy) {
-  // Rows of w outermost: each weight row is read from memory once per call and the (small) x rows stay
-  // in cache. A single row (the batch-1 recurrence) runs 8 weight rows at once for enough independent
-  // accumulators; several rows share each weight load 4 ways.
+  if (R >= 2 * VL) return linear_outer(x, ldx, R, w, ldw, N, K, bias, accumulate, y, ldy);
+  // Few rows (the recurrence at small batch): rows of w outermost, so each weight row is read from memory
+  // once per call and the (small) x rows stay in cache. A single row (the batch-1 recurrence) runs 8
+  // weight rows at once for enough independent accumulators; several rows share each weight load 4 ways.
   const int rb_max = R >= 4 ? 4 : int(R);
   const int nb_max = R == 1 ? 8 : R < 4 ? 4 : 3;
   for (int64_t n0 = 0; n0 < N; n0 += nb_max) {

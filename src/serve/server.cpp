@@ -825,6 +825,7 @@ GestureServer::GestureServer(const ServeOptions& o) : impl_(std::make_unique<Imp
   require(o.max_seconds > 0 && o.max_seconds <= 24 * 3600, "--max-seconds", "must be in (0, 86400]");
   require(o.read_timeout_s >= 1 && o.upload_timeout_s >= 1, "--read-timeout", "timeouts must be ≥ 1 s");
   use_all_cores(o.threads);
+  reuse_freed_memory();
   s.model = load_pipeline_model(o.model_path, o.device);
   s.skeleton = &config_skeleton(s.model.config());
   s.model_json = describe_model(s.model, o.max_upload_mb, o.max_seconds);
