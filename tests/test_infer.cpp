@@ -6,9 +6,11 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <random>
 
 #include "audio/features.h"
+#include "audio/wav.h"
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "infer/generate.h"
@@ -64,6 +66,34 @@ TEST(InferMel, BlockwiseEqualsWholeInput) {
     EXPECT_TRUE(torch::equal(b, whole)) << "block " << block << " max diff "
                                         << (b - whole).abs().max().item<double>();
   }
+}
+
+TEST(InferMel, StreamEqualsBlockwiseWithoutHoldingTheSignal) {
+  // Lengths around the block edges (the last block folds in a tail of < 4 frames) and reads of every size.
+  for (int64_t n : {int64_t(700), int64_t(16000 * 3 + 77), int64_t((100 + 3) * 512), int64_t((100 + 3) * 512 - 1),
+                    int64_t((200 + 4) * 512 + 5), int64_t(16000 * 7 + 123)})
+    for (bool f16 : {true, false})
+      for (int64_t step : {int64_t(1000), int64_t(65536), int64_t(1) << 20}) {
+        auto x = speechlike(n);
+        MelOptions o;
+        o.float16_output = f16;
+        const int64_t block = 100;
+        torch::Tensor want = log_mel_db_blockwise(x.data(), n, o, block);
+        int64_t pos = 0, got_n = -1;
+        SampleSource src = [&](float* dst, int64_t max) {
+          const int64_t k = std::min({max, step, n - pos});
+          std::copy(x.begin() + pos, x.begin() + pos + k, dst);
+          pos += k;
+          return k;
+        };
+        torch::Tensor got = log_mel_db_stream(src, o, &got_n, block);
+        EXPECT_EQ(got_n, n);
+        EXPECT_EQ(got.scalar_type(), f16 ? torch::kHalf : torch::kFloat32);
+        ASSERT_EQ(got.sizes(), want.sizes()) << n;
+        EXPECT_TRUE(torch::equal(got.to(torch::kFloat32), want)) << "n " << n << " f16 " << f16 << " step " << step;
+      }
+  SampleSource empty = [](float*, int64_t) { return int64_t(0); };
+  EXPECT_THROW(log_mel_db_stream(empty, MelOptions{}), Error);
 }
 
 TEST(InferPlan, PublishedChunkLayoutAndSliceStarts) {
@@ -234,6 +264,56 @@ TEST(InferGenerate, BadInputsAreClearErrors) {
   EXPECT_EQ(o.word_index("nope"), 3);
   auto r = generate_from_audio(m, speechlike(16000), o);
   EXPECT_EQ(r.normalized.size(0), 15);
+}
+
+TEST(InferPipeline, StreamedFileGivesTheSameGesturesAsSamplesInMemory) {
+  // 44.1 kHz stereo float WAV: decoded, downmixed and resampled in blocks; 12 s (several chunks) and 1 s
+  // (shorter than a chunk: read whole and padded).
+  std::string dir = test::temp_dir("infer_streamed");
+  HA2GModel m = tiny_model();
+  ModelFileInfo info;
+  info.words = {"<pad>", "<sos>", "<eos>", "<unk>", "hello", "world", "a", "b", "c", "d", "e", "f"};
+  save_model_file(dir + "/m.safetensors", m, info);
+  for (double seconds : {12.0, 1.0}) {
+    const auto mono = speechlike(int64_t(44100 * seconds));
+    std::vector<float> stereo;
+    for (float v : mono) stereo.insert(stereo.end(), {v, 0.5f * v});
+    const std::string wav = dir + "/speech.wav";
+    write_wav(wav, stereo.data(), int64_t(mono.size()), 44100, 2, WavEncoding::kFloat32);
+    media::AudioInput in;
+    in.path = wav;
+    PipelineOptions p;
+    p.model_path = dir + "/m.safetensors";
+    p.formats = {"npy", "mp4"};
+    p.width = 160;
+    p.height = 120;
+    p.progress = false;
+    p.seed = 5;
+    p.out_dir = dir + "/streamed";
+    const std::vector<Word> words = {{"hello", 0.1, 0.6}, {"world", 0.7, 1.2}};
+    PipelineReport a = run_pipeline_streamed(in, words, {{"words_file", "w.tsv"}}, p);
+    p.out_dir = dir + "/memory";
+    PipelineReport b = run_pipeline(media::load_audio_input(in), words, {}, p);
+    ASSERT_EQ(a.result.normalized.sizes(), b.result.normalized.sizes()) << seconds;
+    EXPECT_TRUE(torch::equal(a.result.normalized, b.result.normalized)) << seconds;
+    EXPECT_NEAR(a.result.audio_seconds, seconds, 1e-3);
+    Motion back = load_motion(dir + "/streamed/gestures.npy");
+    EXPECT_EQ(back.n_frames(), b.result.normalized.size(0));
+    // The video's soundtrack is the source decoded again.
+    EXPECT_GT(fs::file_size(dir + "/streamed/gestures.mp4"), 1000u);
+  }
+  // A file that is not audio: a one-line error, nothing written.
+  {
+    std::ofstream(dir + "/bad.wav") << "RIFF nonsense";
+    media::AudioInput in;
+    in.path = dir + "/bad.wav";
+    PipelineOptions p;
+    p.model_path = dir + "/m.safetensors";
+    p.out_dir = dir + "/bad";
+    p.progress = false;
+    EXPECT_THROW(run_pipeline_streamed(in, {}, {}, p), Error);
+    EXPECT_FALSE(fs::exists(dir + "/bad/gestures.npy"));
+  }
 }
 
 TEST(InferPipeline, WritesAllOutputsAndFailsCleanly) {

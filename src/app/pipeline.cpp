@@ -116,8 +116,8 @@ int64_t PipelineModel::n_parameters() const {
 namespace {
 // Fails on no samples, an unwritable output folder, a bad format or a side-by-side source without a
 // picture before any work.
-void check_pipeline_inputs(const std::vector<float>& samples_16k, const PipelineOptions& opt) {
-  require(!samples_16k.empty(), "audio", "no samples");
+void check_pipeline_inputs(const std::vector<float>* samples_16k, const PipelineOptions& opt) {
+  if (samples_16k) require(!samples_16k->empty(), "audio", "no samples");
   if (!opt.side_by_side.video.empty()) media::VideoReader(opt.side_by_side.video, opt.height);
   ensure_dir(opt.out_dir);
   for (const auto& f : opt.formats) parse_formats(f);
@@ -133,19 +133,38 @@ void check_pipeline_inputs(const std::vector<float>& samples_16k, const Pipeline
 PipelineReport run_pipeline(const std::vector<float>& samples_16k, const std::vector<Word>& words,
                             const nlohmann::json& audio_info, const PipelineOptions& opt) {
   const auto t0 = std::chrono::steady_clock::now();
-  check_pipeline_inputs(samples_16k, opt);  // before loading the model
+  check_pipeline_inputs(&samples_16k, opt);  // before loading the model
   PipelineReport rep =
       run_pipeline(load_pipeline_model(opt.model_path, opt.device), samples_16k, words, audio_info, opt);
   summarize(rep, t0);  // the total includes loading the model
   return rep;
 }
 
-PipelineReport run_pipeline(const PipelineModel& pm, const std::vector<float>& samples_16k,
-                            const std::vector<Word>& words, const nlohmann::json& audio_info,
-                            const PipelineOptions& opt, const FrameCallback& on_frames) {
+namespace {
+// The speech of a run: samples in memory, or a file read as a stream (run_pipeline_streamed).
+struct PipelineSpeech {
+  const std::vector<float>* samples = nullptr;
+  const media::AudioInput* input = nullptr;
+};
+
+PipelineReport run_pipeline_on(const PipelineModel& pm, const PipelineSpeech& speech, const std::vector<Word>& words,
+                               const nlohmann::json& audio_info_in, const PipelineOptions& opt,
+                               const FrameCallback& on_frames) {
   const auto t0 = std::chrono::steady_clock::now();
   PipelineReport rep;
-  check_pipeline_inputs(samples_16k, opt);
+  check_pipeline_inputs(speech.samples, opt);
+  nlohmann::json audio_info = audio_info_in;
+  // Baselines read the samples whole (some take the waveform).
+  std::vector<float> loaded;
+  const std::vector<float>* samples = speech.samples;
+  if (!samples && pm.is_baseline()) {
+    AudioStreamInfo ai;
+    loaded = media::load_audio_input(*speech.input, &ai);
+    nlohmann::json j = media::audio_input_json(*speech.input, ai);
+    j.update(audio_info);
+    audio_info = j;
+    samples = &loaded;
+  }
 
   const std::string& model_path = pm.path;
   const ModelFileInfo& info = pm.info();
@@ -161,8 +180,28 @@ PipelineReport run_pipeline(const PipelineModel& pm, const std::vector<float>& s
   g.progress = opt.progress;
   g.on_frames = on_frames;
   if (!opt.seed_poses_path.empty()) g.seed_poses = load_seed_poses(opt.seed_poses_path, sk, cfg.n_pre_poses);
-  const int sample_rate = model_mel_options(cfg).sample_rate;  // the model's audio front-end rate
-  const double duration = double(samples_16k.size()) / sample_rate;
+  g.words = words;
+  g.word_index = make_word_index(info.words);
+  if (!words.empty() && info.words.empty()) warn(rep, "the model has no word vocabulary; the transcript is not used");
+
+  if (pm.is_baseline()) {
+    BaselineModel model = pm.baseline.model;  // a handle to the same module
+    rep.result = generate_baseline_from_audio(model, *samples, g);
+  } else if (samples) {
+    HA2GModel model = pm.loaded.model;
+    rep.result = generate_from_audio(model, *samples, g);
+  } else {
+    HA2GModel model = pm.loaded.model;
+    const std::unique_ptr<AudioReader> reader = media::open_audio_input(*speech.input);
+    rep.result = generate_from_stream(model, [&](float* d, int64_t n) { return reader->read(d, n); }, g);
+    for (const auto& w : reader->info().warnings)
+      std::fprintf(stderr, "warning: %s: %s\n", speech.input->path.c_str(), w.c_str());
+    nlohmann::json j = media::audio_input_json(*speech.input, reader->info());
+    j.update(audio_info);
+    audio_info = j;
+  }
+  const GenerateResult& r = rep.result;
+  const double duration = r.audio_seconds;
   for (const auto& w : words) {
     if (w.start >= duration) {
       // Words past the end of the audio cannot land in any window; say so once and carry on.
@@ -173,18 +212,6 @@ PipelineReport run_pipeline(const PipelineModel& pm, const std::vector<float>& s
       break;
     }
   }
-  g.words = words;
-  g.word_index = make_word_index(info.words);
-  if (!words.empty() && info.words.empty()) warn(rep, "the model has no word vocabulary; the transcript is not used");
-
-  if (pm.is_baseline()) {
-    BaselineModel model = pm.baseline.model;  // a handle to the same module
-    rep.result = generate_baseline_from_audio(model, samples_16k, g);
-  } else {
-    HA2GModel model = pm.loaded.model;
-    rep.result = generate_from_audio(model, samples_16k, g);
-  }
-  const GenerateResult& r = rep.result;
 
   Motion m = motion_from_normalized(r.normalized, sk, double(cfg.motion_resampling_framerate), opt.bone_lengths);
   nlohmann::json quirks = nlohmann::json::object();
@@ -213,14 +240,51 @@ PipelineReport run_pipeline(const PipelineModel& pm, const std::vector<float>& s
   m.info["audio"] = audio_info;
   m.info["audio"]["seconds"] = duration;
 
-  for (const char* f : {"json", "npy", "bvh", "mp4"})
-    if (has_format(opt.formats, f)) rep.written.push_back(write_pipeline_output(f, opt.out_dir, m, samples_16k, opt));
+  for (const char* f : {"json", "npy", "bvh", "mp4"}) {
+    if (!has_format(opt.formats, f)) continue;
+    if (samples) {
+      rep.written.push_back(write_pipeline_output(f, opt.out_dir, m, *samples, opt));
+    } else {
+      // The soundtrack: the source decoded again (only the video reads it).
+      std::shared_ptr<AudioReader> reader;
+      if (std::string(f) == "mp4") reader = media::open_audio_input(*speech.input);
+      rep.written.push_back(write_pipeline_output(
+          f, opt.out_dir, m, AudioSource([reader](float* d, int64_t n) { return reader->read(d, n); }), opt));
+    }
+  }
   summarize(rep, t0);
+  return rep;
+}
+}  // namespace
+
+PipelineReport run_pipeline(const PipelineModel& pm, const std::vector<float>& samples_16k,
+                            const std::vector<Word>& words, const nlohmann::json& audio_info,
+                            const PipelineOptions& opt, const FrameCallback& on_frames) {
+  PipelineSpeech s;
+  s.samples = &samples_16k;
+  return run_pipeline_on(pm, s, words, audio_info, opt, on_frames);
+}
+
+PipelineReport run_pipeline_streamed(const media::AudioInput& input, const std::vector<Word>& words,
+                                     const nlohmann::json& audio_info, const PipelineOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  check_pipeline_inputs(nullptr, opt);  // before loading the model
+  PipelineSpeech s;
+  s.input = &input;
+  PipelineReport rep =
+      run_pipeline_on(load_pipeline_model(opt.model_path, opt.device), s, words, audio_info, opt, {});
+  summarize(rep, t0);  // the total includes loading the model
   return rep;
 }
 
 std::string write_pipeline_output(const std::string& format, const std::string& out_dir, const Motion& m,
                                   const std::vector<float>& samples_16k, const PipelineOptions& opt) {
+  return write_pipeline_output(format, out_dir, m, audio_from_buffer(samples_16k.data(), int64_t(samples_16k.size())),
+                               opt);
+}
+
+std::string write_pipeline_output(const std::string& format, const std::string& out_dir, const Motion& m,
+                                  const AudioSource& audio, const PipelineOptions& opt) {
   const std::string path = (std::filesystem::path(out_dir) / ("gestures." + format)).string();
   if (format == "json") {
     write_motion_json(path, m);
@@ -237,12 +301,11 @@ std::string write_pipeline_output(const std::string& format, const std::string& 
     d.height = opt.height;
     VideoOptions v;
     v.codec = opt.codec;
-    // samples_16k is at the models' front-end rate (MelOptions' default, 16 kHz).
+    // `audio` is at the models' front-end rate (MelOptions' default, 16 kHz).
     if (opt.side_by_side.video.empty()) {
       const std::string label = m.info.contains("model") && m.info["model"].contains("method")
                                     ? m.info["model"]["method"].get<std::string>() : "HA2G";
-      render_video(path, {&m}, {label}, MelOptions{}.sample_rate,
-                   audio_from_buffer(samples_16k.data(), int64_t(samples_16k.size())), d, v, opt.progress);
+      render_video(path, {&m}, {label}, MelOptions{}.sample_rate, audio, d, v, opt.progress);
     } else {
       SideBySideOptions so;
       so.height = opt.height;

@@ -6,9 +6,11 @@
 #include <vector>
 
 #include "infer/generate.h"
+#include "media/audio_input.h"
 #include "modelfile/model_file.h"
 #include "render/motion.h"
 #include "render/side_by_side.h"
+#include "render/video.h"
 #include "text/tts.h"
 
 namespace ha2g {
@@ -73,11 +75,24 @@ PipelineReport run_pipeline(const PipelineModel& model, const std::vector<float>
                             const std::vector<Word>& words, const nlohmann::json& audio_info,
                             const PipelineOptions& opt, const FrameCallback& on_frames = {});
 
+// run_pipeline on speech in a file, streamed: for HA2G models the log-mel is computed while the file is
+// decoded (generate_from_stream) and gestures.mp4 decodes the file again for its soundtrack, so memory
+// does not grow with the length of the input (no 16 kHz signal is held: 230 MB per hour). Baselines (some
+// read the waveform) read the samples whole. gestures.json's "audio" block is media::audio_input_json of
+// what was decoded, with `audio_info`'s fields added; the reader's warnings are printed as by
+// media::load_audio_input.
+PipelineReport run_pipeline_streamed(const media::AudioInput& input, const std::vector<Word>& words,
+                                     const nlohmann::json& audio_info, const PipelineOptions& opt);
+
 // Writes <out_dir>/gestures.<format> (json | npy | bvh | mp4; the video muxes `samples_16k`, 16 kHz mono,
 // with opt's size, codec and progress) and returns its path. What run_pipeline writes per format; the
 // server also uses it to make a download on demand.
 std::string write_pipeline_output(const std::string& format, const std::string& out_dir, const Motion& m,
                                   const std::vector<float>& samples_16k, const PipelineOptions& opt);
+// The same with the video's soundtrack from `audio` (16 kHz mono samples, read once; e.g. a reader on the
+// source file); `audio` is not used for the other formats.
+std::string write_pipeline_output(const std::string& format, const std::string& out_dir, const Motion& m,
+                                  const AudioSource& audio, const PipelineOptions& opt);
 
 // The input of `say`: `text` spoken by espeak-ng at 16 kHz, and its words normalised as the training
 // transcripts were (normalize_word; words that normalise to nothing are dropped).

@@ -3,6 +3,7 @@
 #include "audio/features.h"
 
 #include <c10/util/Half.h>
+#include <sys/mman.h>
 
 #include <algorithm>
 #include <cfloat>
@@ -389,6 +390,106 @@ torch::Tensor log_mel_db_blockwise(const float* x, int64_t n, const MelOptions& 
   return o.float16_output ? db.to(torch::kHalf).to(torch::kFloat32) : db;
 }
 
+namespace {
+// A float32 tensor in its own anonymous mapping, apart from malloc's heap: the frames kept across the blocks
+// of log_mel_db_stream would otherwise sit between each block's (much larger) freed temporaries, and the
+// heap would grow by those at every block (measured: 16 MB per 2048 frames, 630 MB for an hour).
+torch::Tensor mapped_empty(std::vector<int64_t> shape) {
+  int64_t n = 1;
+  for (int64_t d : shape) n *= d;
+  const size_t bytes = size_t(std::max<int64_t>(n, 1)) * sizeof(float);
+  void* p = ::mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (p == MAP_FAILED) throw std::bad_alloc();
+  return torch::from_blob(p, shape, [bytes](void* q) { ::munmap(q, bytes); }, torch::kFloat32);
+}
+}  // namespace
+
+torch::Tensor log_mel_db_stream(const SampleSource& read, const MelOptions& o, int64_t* n_samples,
+                                int64_t block_frames) {
+  require(bool(read), "audio", "no sample source");
+  require(block_frames >= 1, "log_mel_db_stream", "block_frames must be ≥ 1");
+  const int64_t hop = o.hop_length;
+  // The samples not yet consumed: buf[i] is sample buf0 + i. `total` counts everything read so far.
+  std::vector<float> buf;
+  int64_t buf0 = 0, total = 0;
+  bool eof = false;
+  const int64_t kRead = 1 << 16;
+  auto fill = [&](int64_t upto) {  // until `upto` samples have been read or the source ends
+    while (!eof && total < upto) {
+      const size_t at = buf.size();
+      buf.resize(at + size_t(kRead));
+      const int64_t got = read(buf.data() + at, kRead);
+      require(got >= 0 && got <= kRead, "audio", "the sample source returned " + std::to_string(got));
+      buf.resize(at + size_t(got));
+      total += got;
+      if (got == 0) eof = true;
+    }
+  };
+  if (o.n_fft != 2 * hop) {
+    // Other geometries: log_mel_db_blockwise takes the whole signal in one call; so does this.
+    fill(std::numeric_limits<int64_t>::max());
+    require(total > 0, "audio", "no samples");
+    if (n_samples) *n_samples = total;
+    torch::Tensor db = log_mel_db_blockwise(buf.data(), total, o, block_frames);
+    return o.float16_output ? db.to(torch::kHalf) : db;
+  }
+  // The blocks of log_mel_db_blockwise: frames [f0, f1) from samples [(f0 − 1)·hop, f1·hop), the last
+  // block running to the end. That block [f0, f0 + block_frames) is not the last exactly when the input
+  // has at least (f0 + block_frames + 3)·hop samples (T = 1 + n/hop ≥ f0 + block_frames + 4), so reading
+  // that far ahead decides it without knowing the length.
+  std::vector<torch::Tensor> parts;  // (n_mels, frames) power, contiguous
+  for (int64_t f0 = 0;;) {
+    fill((f0 + block_frames + 3) * hop);
+    const bool last = total < (f0 + block_frames + 3) * hop;
+    if (last) require(total > 0, "audio", "no samples");
+    const int64_t T = 1 + total / hop;  // final when `last`
+    const int64_t f1 = last ? T : f0 + block_frames;
+    const int64_t s0 = f0 == 0 ? 0 : (f0 - 1) * hop;
+    const int64_t s1 = last ? total : f1 * hop;
+    torch::Tensor part = mel_power(buf.data() + (s0 - buf0), s1 - s0, o);
+    parts.push_back(mapped_empty({o.n_mels, f1 - f0}));
+    parts.back().copy_(part.narrow(1, f0 == 0 ? 0 : 1, f1 - f0));
+    if (last) break;
+    // The next block starts at sample f1·hop − hop: drop what comes before it.
+    const int64_t keep_from = (f1 - 1) * hop;
+    buf.erase(buf.begin(), buf.begin() + (keep_from - buf0));
+    buf0 = keep_from;
+    f0 = f1;
+  }
+  if (n_samples) *n_samples = total;
+  std::vector<float>().swap(buf);
+  // power_to_db(ref = max, amin, top_db) over all parts, in the same float32 arithmetic, in place.
+  require(o.amin > 0, "power_to_db", "amin must be positive");
+  float smax = -std::numeric_limits<float>::infinity();
+  int64_t T = 0;
+  for (const auto& p : parts) {
+    const float* s = p.data_ptr<float>();
+    for (int64_t i = 0, N = p.numel(); i < N; ++i) smax = std::max(smax, s[i]);
+    T += p.size(1);
+  }
+  const float r32 = float(10.0 * std::log10(std::max(o.amin, double(smax))));
+  const float amin32 = float(o.amin);
+  float lmax = -std::numeric_limits<float>::infinity();
+  for (auto& p : parts) {
+    float* s = p.data_ptr<float>();
+    for (int64_t i = 0, N = p.numel(); i < N; ++i) {
+      s[i] = 10.0f * log10_f32(std::max(amin32, s[i])) - r32;
+      lmax = std::max(lmax, s[i]);
+    }
+  }
+  const float floor = o.top_db >= 0 ? float(double(lmax) - o.top_db) : -std::numeric_limits<float>::infinity();
+  torch::Tensor out = torch::empty({o.n_mels, T}, o.float16_output ? torch::kHalf : torch::kFloat32);
+  int64_t t0 = 0;
+  for (auto& p : parts) {
+    const int64_t F = p.size(1);
+    float* s = p.data_ptr<float>();
+    for (int64_t i = 0, N = p.numel(); i < N; ++i) s[i] = std::max(s[i], floor);
+    out.narrow(1, t0, F).copy_(p);  // to half: round to nearest, as Tensor::to(kHalf)
+    t0 += F;
+    p = torch::Tensor();  // free as we go
+  }
+  return out;
+}
 
 int64_t spectrogram_length_from_motion_length(int64_t n_frames, double fps, const MelOptions& o) {
   const double t = double(n_frames) / fps;

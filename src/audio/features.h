@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 namespace ha2g {
@@ -69,6 +70,17 @@ inline torch::Tensor log_mel_db(const std::vector<float>& x, const MelOptions& o
 // log_mel_db() but computed `block_frames` frames at a time, so an hour of audio needs no STFT of the
 // whole signal in memory.
 torch::Tensor log_mel_db_blockwise(const float* x, int64_t n, const MelOptions& o, int64_t block_frames = 2048);
+
+// A source of mono samples at the features' rate: fills up to `max` samples of `dst`, returns how many;
+// 0 at the end (e.g. AudioReader::read).
+using SampleSource = std::function<int64_t(float* dst, int64_t max)>;
+// log_mel_db_blockwise() of everything `read` delivers, bit for bit, holding one block of samples at a
+// time instead of the whole signal: the power of every frame is kept (float32) until the input's
+// maximum is known, then turned into dB in place. With o.float16_output the result is kHalf (the same
+// values in half the memory: 29 MB per hour at the defaults); otherwise float32. *n_samples (optional)
+// receives how many samples were read. Error when the source delivers nothing.
+torch::Tensor log_mel_db_stream(const SampleSource& read, const MelOptions& o, int64_t* n_samples = nullptr,
+                                int64_t block_frames = 2048);
 
 // Spectrogram frames the published code expects for n motion frames at `fps`:
 // round((n/fps·sample_rate − n_fft)/hop + 1) with Python's round half to even (34 → 70, 42 → 86).

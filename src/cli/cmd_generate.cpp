@@ -52,8 +52,7 @@ void add_common(CLI::App& app, CommonArgs& a) {
   app.add_flag("-q,--quiet", a.quiet, "no progress bars");
 }
 
-int finish(const CommonArgs& a, const std::vector<float>& samples, const ResolvedWords& words,
-           const nlohmann::json& audio_info) {
+PipelineOptions pipeline_options(const CommonArgs& a, const ResolvedWords& words) {
   use_all_cores(a.threads);
   reuse_freed_memory();
   PipelineOptions p = a.p;
@@ -63,11 +62,20 @@ int finish(const CommonArgs& a, const std::vector<float>& samples, const Resolve
   p.progress = !a.quiet;
   p.words_info = words.info();
   for (const auto& w : words.warnings) std::fprintf(stderr, "warning: words: %s\n", w.c_str());
-  PipelineReport rep = run_pipeline(samples, words.words, audio_info, p);
+  return p;
+}
+
+int report(const PipelineOptions& p, PipelineReport rep, const ResolvedWords& words) {
   if (words.source != "none") rep.written.push_back(write_words_json(p.out_dir, words));
   for (const auto& w : rep.written) std::printf("wrote %s\n", w.c_str());
   std::printf("%s\n", rep.summary.c_str());
   return 0;
+}
+
+int finish(const CommonArgs& a, const std::vector<float>& samples, const ResolvedWords& words,
+           const nlohmann::json& audio_info) {
+  const PipelineOptions p = pipeline_options(a, words);
+  return report(p, run_pipeline(samples, words.words, audio_info, p), words);
 }
 
 Command generate_cmd(
@@ -120,15 +128,25 @@ Command generate_cmd(
           // (run_pipeline checks it too, for its other callers).
           media::VideoReader(input.path, args.p.height);
         }
-        AudioStreamInfo info;
-        std::vector<float> samples = media::load_audio_input(input, &info);
-        ensure_dir(args.p.out_dir);  // before recognition: fail early on an unwritable folder
         WordsRequest wr;
         wr.words_file = *words;
         wr.transcript = *transcript;
         wr.asr = *asr_mode == "on";
         wr.asr_options = asr_options_from(*asr_args, a->threads);
         wr.progress = !a->quiet;
+        if (*render == "skeleton" && (!words->empty() || (transcript->empty() && !wr.asr))) {
+          // Nothing needs the whole signal (no recognition or alignment): stream the file, so memory does
+          // not grow with its length (run_pipeline_streamed).
+          media::open_audio_input(input);  // a file that cannot be read fails here, before the model loads
+          ensure_dir(args.p.out_dir);
+          ResolvedWords w = resolve_words({}, wr);
+          if (w.source == "given") w.words = shift_words(w.words, input.read.window.start_s);
+          const PipelineOptions p = pipeline_options(args, w);
+          return report(p, run_pipeline_streamed(input, w.words, {{"words_file", *words}}, p), w);
+        }
+        AudioStreamInfo info;
+        std::vector<float> samples = media::load_audio_input(input, &info);
+        ensure_dir(args.p.out_dir);  // before recognition: fail early on an unwritable folder
         ResolvedWords w = resolve_words(samples, wr);
         // Given word times are the file's; the speech used starts at --start (aligned and recognized
         // words are timed on the speech used already).

@@ -210,7 +210,9 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
                 opt.eps.size(3) == cfg.z_size,
             "eps", "expected (n_chunks, levels, 1, z_size), got " + shape_str(opt.eps.sizes().vec()));
 
-  torch::Tensor spec_cpu = spec.to(torch::kCPU, torch::kFloat32).contiguous();
+  // Half-precision spectrograms (log_mel_db_stream) stay half: each group's slices are converted.
+  torch::Tensor spec_cpu =
+      spec.to(torch::kCPU, spec.scalar_type() == torch::kHalf ? torch::kHalf : torch::kFloat32).contiguous();
   const int64_t T = spec_cpu.size(1), S = cfg.spec_frames;
   const float silence = spec_cpu.min().item<float>();
   torch::Tensor vid = torch::full({1}, speaker, torch::kInt64).to(dev);
@@ -282,6 +284,30 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
   return res;
 }
 
+namespace {
+int64_t input_frames(int64_t n_samples, int rate, double fps) {
+  return std::max<int64_t>(1, int64_t(std::ceil(double(n_samples) / rate * fps - 1e-9)));
+}
+
+// The result's length and times for `n_real` samples of input (after any padding).
+void trim_to_input(GenerateResult& r, int64_t n_real, int rate, double fps, const GenerateOptions& opt,
+                   std::chrono::steady_clock::time_point t_begin) {
+  r.audio_seconds = double(n_real) / rate;
+  if (opt.trim_to_audio) {
+    const int64_t frames = std::min(input_frames(n_real, rate, fps), r.normalized.size(0));
+    r.normalized = r.normalized.narrow(0, 0, frames).clone();
+    r.plan.audio_frames = frames;
+  }
+  r.compute_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_begin).count();
+}
+
+// Fewer samples than this are padded with silence to it (generate_padded).
+int64_t padded_length(const ModelConfig& cfg, const MelOptions& mo) {
+  return std::max<int64_t>(int64_t(std::floor(chunk_geometry(cfg, mo).unit_time() * mo.sample_rate)),
+                           (cfg.spec_frames - 1) * mo.hop_length);
+}
+}  // namespace
+
 GenerateResult generate_padded(const ModelConfig& cfg, const std::vector<float>& samples_16k, const GenerateOptions& opt,
                                const PaddedGenerate& run) {
   const auto t_begin = std::chrono::steady_clock::now();
@@ -290,8 +316,7 @@ GenerateResult generate_padded(const ModelConfig& cfg, const std::vector<float>&
   // by the published count, and its spectrogram has the 70 frames of a slice).
   const MelOptions mo = model_mel_options(cfg);
   const int kRate = mo.sample_rate;
-  const int64_t min_samples = std::max<int64_t>(int64_t(std::floor(chunk_geometry(cfg, mo).unit_time() * kRate)),
-                                                (cfg.spec_frames - 1) * mo.hop_length);
+  const int64_t min_samples = padded_length(cfg, mo);
   const int64_t n_real = int64_t(samples_16k.size());
   std::vector<float> padded;
   const float* x = samples_16k.data();
@@ -304,7 +329,7 @@ GenerateResult generate_padded(const ModelConfig& cfg, const std::vector<float>&
   }
   GenerateOptions o = opt;
   const double fps = double(cfg.motion_resampling_framerate);
-  const int64_t real_frames = std::max<int64_t>(1, int64_t(std::ceil(double(n_real) / kRate * fps - 1e-9)));
+  const int64_t real_frames = input_frames(n_real, kRate, fps);
   if (opt.on_frames && opt.trim_to_audio) {
     // Padded short input: the chunk loop trims to the padded length; cut the blocks to the real one.
     o.on_frames = [&opt, real_frames](const FrameBlock& b) {
@@ -317,13 +342,7 @@ GenerateResult generate_padded(const ModelConfig& cfg, const std::vector<float>&
     };
   }
   GenerateResult r = run(x, n, o);
-  r.audio_seconds = double(n_real) / kRate;
-  if (opt.trim_to_audio) {
-    const int64_t frames = std::min(real_frames, r.normalized.size(0));
-    r.normalized = r.normalized.narrow(0, 0, frames).clone();
-    r.plan.audio_frames = frames;
-  }
-  r.compute_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_begin).count();
+  trim_to_input(r, n_real, kRate, fps, opt, t_begin);
   return r;
 }
 
@@ -334,6 +353,43 @@ GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& s
     const MelOptions mo = model_mel_options(cfg);
     return generate_from_spectrogram(model, log_mel_db_blockwise(x, n, mo), n, mo.sample_rate, o);
   });
+}
+
+GenerateResult generate_from_stream(HA2GModel& model, const SampleSource& read, const GenerateOptions& opt) {
+  const auto t_begin = std::chrono::steady_clock::now();
+  const ModelConfig& cfg = model->config();
+  const MelOptions mo = model_mel_options(cfg);
+  // The first padded_length samples decide: shorter input is padded (generate_from_audio does it).
+  const int64_t min_samples = padded_length(cfg, mo);
+  std::vector<float> head(static_cast<size_t>(min_samples), 0.f);
+  int64_t got = 0;
+  while (got < min_samples) {
+    const int64_t k = read(head.data() + got, min_samples - got);
+    require(k >= 0 && k <= min_samples - got, "audio", "the sample source returned " + std::to_string(k));
+    if (k == 0) break;
+    got += k;
+  }
+  if (got < min_samples) {
+    head.resize(size_t(got));
+    return generate_from_audio(model, head, opt);
+  }
+  size_t at = 0;
+  const SampleSource all = [&](float* dst, int64_t max) -> int64_t {
+    if (at < head.size()) {
+      const int64_t k = std::min<int64_t>(max, int64_t(head.size() - at));
+      std::copy(head.begin() + int64_t(at), head.begin() + int64_t(at) + k, dst);
+      at += size_t(k);
+      if (at == head.size()) std::vector<float>().swap(head), at = 0;
+      return k;
+    }
+    return read(dst, max);
+  };
+  int64_t n = 0;
+  // 512-frame blocks: each block's STFT temporaries (~40 MB at 2048 frames) stay small beside the model.
+  const torch::Tensor spec = log_mel_db_stream(all, mo, &n, 512);
+  GenerateResult r = generate_from_spectrogram(model, spec, n, mo.sample_rate, opt);
+  trim_to_input(r, n, mo.sample_rate, double(cfg.motion_resampling_framerate), opt, t_begin);
+  return r;
 }
 
 }  // namespace ha2g

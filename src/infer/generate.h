@@ -99,7 +99,8 @@ struct GenerateResult {
   double audio_seconds = 0, compute_seconds = 0;
 };
 
-// Generates from the whole-input log-mel `spec` (n_mels, T) of `n_samples` samples at `sample_rate`.
+// Generates from the whole-input log-mel `spec` (n_mels, T) float32 or float16 of `n_samples` samples at
+// `sample_rate`.
 // The model must be in eval mode; runs on the model's device. `trace` (optional) sees every chunk.
 GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& spec, int64_t n_samples,
                                          int sample_rate, const GenerateOptions& opt,
@@ -109,6 +110,12 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
 // (float32 audio, as published inference) and generates.
 GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& samples_16k,
                                    const GenerateOptions& opt);
+
+// The same from a stream of mono 16 kHz samples (e.g. AudioReader::read): the log-mel is computed block
+// by block as the samples arrive (log_mel_db_stream), so memory holds the spectrogram (half precision
+// when the model's features are: 29 MB per hour) and never the signal (230 MB per hour). Identical to
+// generate_from_audio on all the samples; input shorter than one chunk is read whole and padded as there.
+GenerateResult generate_from_stream(HA2GModel& model, const SampleSource& read, const GenerateOptions& opt);
 
 // The chunk loop shared by HA2G and the baselines (one implementation of the seeds, the cross-fade, the
 // streamed FrameBlocks and the trimming): `forward(chunk, seed)` generates chunk `chunk` (0-based, in
