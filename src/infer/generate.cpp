@@ -19,9 +19,12 @@ namespace ha2g {
 
 namespace {
 
-// Chunks per batch of the audio encoder: large enough to batch its convolutions well, small enough that
-// memory stays bounded (its activations are ~10 MB per chunk).
+// Chunks per batch of the text encoders (at batch 1 the six of them took a third of a chunk's time) and of
+// the audio encoder, whose convolutions run about as fast per chunk at batch 2 as at 8 (2 cores) while its
+// activations are ~10 MB per chunk. bench_generate (full size, 60 s, interleaved runs): audio batch 8
+// 1.36–1.49 s and 505 MB peak RSS, 2: 1.43–1.52 s and 425 MB, 1: 1.44–1.55 s and 420 MB.
 constexpr int64_t kChunkBatch = 8;
+constexpr int64_t kAudioBatch = 2;
 
 torch::Tensor row(const torch::Tensor& t, int64_t i) { return t.defined() ? t.narrow(0, i, 1) : t; }
 
@@ -225,8 +228,9 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
   // a third of a chunk's time), and each chunk's window gets its rows. The cascade then runs chunk by chunk
   // (a chunk's seed poses are the previous chunk's output). The first group is a single chunk so that
   // the first frames come out early; later groups are bounded so memory does not grow with the input.
-  int64_t g0 = 0, g1 = 0;
-  WindowAudio group_audio;
+  int64_t g0 = 0, g1 = 0, a0 = 0, a1 = 0;
+  torch::Tensor group_slices;  // (G, n_mels, S) the group's 70-frame slices
+  WindowAudio group_audio;     // of chunks [a0, a1)
   torch::Tensor group_text;
   std::vector<torch::Tensor> group_text_feat;  // per level (G, n_poses, feat_size)
   const bool uses_text = cfg.input_context == InputContext::kBoth || cfg.input_context == InputContext::kText;
@@ -252,16 +256,23 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
         slots_all.insert(slots_all.end(), slots.begin(), slots.end());
       }
       group_text = torch::tensor(slots_all, torch::kInt64).view({G, n_poses});
-      group_audio = encode_window_audio(model, slices.to(dev), vid.repeat({G}));
+      group_slices = slices;
       group_text_feat.clear();
       if (uses_text) {
         const torch::Tensor text_dev = group_text.to(dev);  // one copy for the six levels
         for (int k = 0; k < L; ++k) group_text_feat.push_back(model->generator(k)->text_encoder(text_dev));
       }
     }
+    if (i >= a1) {
+      // The audio encoder's own, smaller groups within the group's slices.
+      a0 = i;
+      a1 = std::min(g1, i + kAudioBatch);
+      group_audio = encode_window_audio(model, group_slices.narrow(0, a0 - g0, a1 - a0).to(dev),
+                                        vid.repeat({a1 - a0}));
+    }
     torch::Tensor text = group_text.narrow(0, i - g0, 1);
     WindowInputs in;
-    in.audio = chunk_rows(group_audio, i - g0);
+    in.audio = chunk_rows(group_audio, i - a0);
     in.text = text.to(dev);
     for (const auto& f : group_text_feat) in.text_feat.push_back(f.narrow(0, i - g0, 1));
     in.vid = vid;
