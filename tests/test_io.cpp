@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <filesystem>
 #include <fstream>
 
 #include "common/error.h"
@@ -75,6 +76,50 @@ TEST(Safetensors, AtomicSaveAndLoad) {
   EXPECT_TRUE(torch::equal(f.at("w"), torch::ones({3})));
   EXPECT_THROW(load_safetensors(d + "/missing.safetensors"), Error);
   EXPECT_FALSE(std::filesystem::exists(p + ".tmp." + std::to_string(::getpid())));
+}
+
+TEST(Safetensors, MappedLoadViewsTheFileAndGivesPagesBack) {
+  std::string d = test::temp_dir("st_map");
+  std::string p = d + "/m.safetensors";
+  // A big float tensor (whole pages inside it), an odd-sized half tensor that leaves the next one
+  // misaligned for its dtype (copied, not viewed), and the others.
+  std::map<std::string, torch::Tensor> t{{"a_big", torch::randn({300, 900})},
+                                         {"b_half", torch::randn({3}).to(torch::kFloat16)},
+                                         {"c_after", torch::randn({5})},
+                                         {"d_int", torch::arange(7, torch::kInt64)},
+                                         {"e_empty", torch::zeros({0, 2})}};
+  save_safetensors(p, t, {{"k", "v"}}, /*digest=*/true);
+  TensorFile f = map_safetensors(p);
+  ASSERT_TRUE(f.mapping);
+  EXPECT_EQ(f.metadata.at("k"), "v");
+  const auto base = reinterpret_cast<uintptr_t>(f.mapping.get());
+  auto in_mapping = [&](const torch::Tensor& x) {
+    const auto q = reinterpret_cast<uintptr_t>(x.data_ptr());
+    return q >= base && q < base + f.mapping_size;
+  };
+  EXPECT_TRUE(in_mapping(f.at("a_big")));      // viewed
+  EXPECT_FALSE(in_mapping(f.at("c_after")));   // data offset 1 080 006: not a multiple of 4, copied
+  for (auto& [k, v] : t) {
+    EXPECT_TRUE(torch::equal(f.at(k), v)) << k;
+    f.release(f.at(k));  // the pages go; reading maps the file again
+    EXPECT_TRUE(torch::equal(f.at(k), v)) << k << " after release";
+  }
+  // Writes stay private (copy-on-write): the file is unchanged.
+  f.at("a_big").fill_(1.f);
+  EXPECT_TRUE(torch::equal(load_safetensors(p).at("a_big"), t["a_big"]));
+  // A view outlives the TensorFile.
+  torch::Tensor keep = f.at("a_big");
+  f = TensorFile();
+  EXPECT_EQ(keep.sum().item<double>(), 300.0 * 900.0);
+  // The same errors as load_safetensors: missing, a directory, damaged data (digest).
+  EXPECT_THROW(map_safetensors(d + "/missing.safetensors"), Error);
+  EXPECT_THROW(map_safetensors(d), Error);
+  {
+    std::fstream io(p, std::ios::in | std::ios::out | std::ios::binary);
+    io.seekp(-3, std::ios::end);
+    io.put('\x55');
+  }
+  EXPECT_THROW(map_safetensors(p), Error);
 }
 
 TEST(Npy, RoundTrip) {

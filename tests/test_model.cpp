@@ -481,6 +481,32 @@ TEST(Model, PrecomputedTextFeaturesGiveTheSameCascade) {
   EXPECT_NE(error_of([&] { run_cascade(m, bad); }).find("one per level"), std::string::npos);
 }
 
+TEST(Model, EqualEmbeddingsShareOneStorageForInference) {
+  torch::manual_seed(4);
+  HA2GModel m(small_config());
+  m->eval();
+  {
+    torch::NoGradGuard ng;  // the published loader's state: one table in every text encoder but the last level's
+    const torch::Tensor table = m->generator(0)->text_encoder->embedding->weight.clone();
+    for (int k = 0; k + 1 < m->n_levels(); ++k) m->generator(k)->text_encoder->embedding->weight.copy_(table);
+    m->text->embedding->weight.copy_(table);
+  }
+  torch::InferenceMode g;
+  auto in = random_input(m, 2);
+  for (int k = 0; k < m->n_levels(); ++k) in.eps.push_back(torch::zeros({2, m->config().z_size}));
+  const auto before = run_cascade(m, in).final_out().clone();
+  const torch::Tensor& w0 = m->generator(0)->text_encoder->embedding->weight;
+  const int64_t bytes = w0.numel() * int64_t(w0.element_size());
+  EXPECT_EQ(m->share_equal_embeddings(), bytes * (m->n_levels() - 2 + 1));  // levels 2..L-1 and the contrastive one
+  for (int k = 0; k + 1 < m->n_levels(); ++k)
+    EXPECT_EQ(m->generator(k)->text_encoder->embedding->weight.data_ptr(), w0.data_ptr()) << k;
+  EXPECT_NE(m->generator(m->n_levels() - 1)->text_encoder->embedding->weight.data_ptr(), w0.data_ptr());
+  // The registered parameter is the same tensor as the member: state_dict sees the shared storage too.
+  EXPECT_EQ(m->named_parameters()["g2.text_encoder.embedding.weight"].data_ptr(), w0.data_ptr());
+  EXPECT_TRUE(torch::equal(run_cascade(m, in).final_out(), before));
+  EXPECT_EQ(m->share_equal_embeddings(), 0);  // nothing left to share
+}
+
 TEST(FastGru, DirectionsRunInParallel) {
   // at::parallel_for is a header template: without OpenMP in gru.cpp its pragma is compiled out and the two
   // directions run one after the other (a 1.6x slower cascade on 2 cores, silently).

@@ -100,6 +100,7 @@ PipelineModel load_pipeline_model(const std::string& path, const std::string& de
   if (model_file_kind(pm.path) == ModelKind::kHierarchy) {
     pm.loaded = load_model_file(pm.path, parse_device(device));
     pm.loaded.model->eval();
+    pm.loaded.model->share_equal_embeddings();  // generation only reads the model
   } else {
     pm.baseline = load_baseline_file(pm.path, parse_device(device));
     pm.baseline.model->eval();

@@ -1,7 +1,11 @@
 // safetensors reader/writer with strict validation (see safetensors.h).
 #include "io/safetensors.h"
 
+#include <fcntl.h>
 #include <nlohmann/json.hpp>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstring>
@@ -77,7 +81,8 @@ struct Digest {
 }  // namespace
 
 std::string tensor_digest(const std::map<std::string, torch::Tensor>& tensors,
-                          const std::map<std::string, std::string>& metadata) {
+                          const std::map<std::string, std::string>& metadata,
+                          const std::function<void(const torch::Tensor&)>& after) {
   Digest d;
   for (const auto& [k, v] : metadata)
     if (k != kDigestKey) {
@@ -90,6 +95,7 @@ std::string tensor_digest(const std::map<std::string, torch::Tensor>& tensors,
     for (int64_t x : t.sizes()) d.bytes(&x, 8);
     require(t.device().is_cpu() && t.is_contiguous(), name, "digest of a tensor that is not CPU-contiguous");
     d.bytes(t.data_ptr(), size_t(t.numel()) * t.element_size());
+    if (after) after(t);
   }
   return d.hex();
 }
@@ -111,9 +117,13 @@ std::string safetensors_dtype_name(torch::ScalarType t) {
   fail("safetensors", std::string("unsupported dtype ") + c10::toString(t));
 }
 
-TensorFile parse_safetensors(std::string_view bytes, const std::string& source) {
+namespace {
+// `mapping` set: `bytes` is that mapping, and aligned tensors view it instead of copying.
+TensorFile parse_impl(std::string_view bytes, const std::string& source, std::shared_ptr<const void> mapping) {
   TensorFile tf;
   tf.source = source;
+  tf.mapping = mapping;
+  tf.mapping_size = mapping ? bytes.size() : 0;
   if (bytes.size() < 8) fail(source, "not a safetensors file (shorter than its 8-byte header length)");
   uint64_t n = read_u64le(bytes.data());
   if (n < 2 || n > kMaxHeader) fail(source, "not a safetensors file (header length " + std::to_string(n) + " out of range)");
@@ -181,8 +191,15 @@ TensorFile parse_safetensors(std::string_view bytes, const std::string& source) 
       fail(source, where + ": " + std::to_string(e - b) + " bytes do not match dtype " + dt->name + " and shape " +
                        shape_str(shape));
     spans.push_back({b, e, name});
-    torch::Tensor t = torch::empty(shape, torch::TensorOptions().dtype(dt->type));
-    if (e > b) std::memcpy(t.data_ptr(), data + b, e - b);
+    torch::Tensor t;
+    if (mapping && e > b && reinterpret_cast<uintptr_t>(data + b) % dt->size == 0) {
+      // The private mapping is writable (copy-on-write): in-place use never reaches the file.
+      t = torch::from_blob(const_cast<char*>(data + b), shape, [mapping](void*) {},
+                           torch::TensorOptions().dtype(dt->type));
+    } else {
+      t = torch::empty(shape, torch::TensorOptions().dtype(dt->type));
+      if (e > b) std::memcpy(t.data_ptr(), data + b, e - b);
+    }
     tf.tensors.emplace(name, std::move(t));
   }
   // Every non-empty span against the furthest end seen so far (not only its neighbour: an empty span
@@ -194,9 +211,41 @@ TensorFile parse_safetensors(std::string_view bytes, const std::string& source) 
     if (furthest && sp.b < furthest->e) fail(source, "tensors '" + furthest->name + "' and '" + sp.name + "' overlap");
     if (!furthest || sp.e > furthest->e) furthest = &sp;
   }
-  if (auto it = tf.metadata.find(kDigestKey); it != tf.metadata.end() && tensor_digest(tf.tensors, tf.metadata) != it->second)
+  if (auto it = tf.metadata.find(kDigestKey); it != tf.metadata.end() &&
+                                              tensor_digest(tf.tensors, tf.metadata, [&](const torch::Tensor& t) {
+                                                tf.release(t);
+                                              }) != it->second)
     fail(source, "content digest mismatch: the file is damaged (its tensors are not the ones that were saved)");
   return tf;
+}
+}  // namespace
+
+TensorFile parse_safetensors(std::string_view bytes, const std::string& source) { return parse_impl(bytes, source, {}); }
+
+void TensorFile::release(const torch::Tensor& t) const {
+  if (!mapping || !t.defined() || t.numel() == 0) return;
+  const auto base = reinterpret_cast<uintptr_t>(mapping.get());
+  const auto p = reinterpret_cast<uintptr_t>(t.data_ptr());
+  const uintptr_t e = p + uintptr_t(t.numel()) * t.element_size();
+  if (p < base || e > base + mapping_size) return;  // not a view of the mapping
+  const uintptr_t page = uintptr_t(::sysconf(_SC_PAGESIZE));
+  const uintptr_t a = (p + page - 1) / page * page, z = e / page * page;  // whole pages inside the tensor only
+  if (a < z) ::madvise(reinterpret_cast<void*>(a), z - a, MADV_DONTNEED);
+}
+
+TensorFile map_safetensors(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  struct stat st {};
+  if (fd < 0 || ::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode) || st.st_size < 8) {
+    if (fd >= 0) ::close(fd);
+    return load_safetensors(path);  // its errors (missing, a directory, too short, ...)
+  }
+  const size_t size = size_t(st.st_size);
+  void* p = ::mmap(nullptr, size, PROT_READ | PROT_WRITE, MAP_PRIVATE, fd, 0);
+  ::close(fd);
+  if (p == MAP_FAILED) return load_safetensors(path);
+  std::shared_ptr<const void> mapping(p, [size](const void* q) { ::munmap(const_cast<void*>(q), size); });
+  return parse_impl(std::string_view(static_cast<const char*>(p), size), path, mapping);
 }
 
 TensorFile load_safetensors(const std::string& path) { return parse_safetensors(read_file(path), path); }

@@ -4,7 +4,9 @@
 #pragma once
 #include <torch/torch.h>
 
+#include <functional>
 #include <map>
+#include <memory>
 #include <string>
 #include <string_view>
 
@@ -19,6 +21,12 @@ struct TensorFile {
   const torch::Tensor& at(const std::string& name) const;
   std::string meta(const std::string& key, const std::string& def = "") const;
   std::string source;  // file name, for error messages
+  // map_safetensors: the file's mapping, which the tensors view (they keep it alive).
+  std::shared_ptr<const void> mapping;
+  size_t mapping_size = 0;
+  // Gives the memory pages under `t` (a tensor of this file) back to the system; reading them again maps
+  // the file's pages again. No-op for tensors that own their memory.
+  void release(const torch::Tensor& t) const;
 };
 
 // Parses a safetensors image held in memory. Every size, offset and dtype is validated; `source` names
@@ -26,6 +34,13 @@ struct TensorFile {
 // ha2g::Error.
 TensorFile parse_safetensors(std::string_view bytes, const std::string& source);
 TensorFile load_safetensors(const std::string& path);
+// load_safetensors without a copy of the data: the file is mapped (private, copy-on-write) and each tensor
+// whose offset suits its dtype views the mapping (others are copied); the digest check gives each tensor's
+// pages back as it goes (release). For the model loaders, which copy the tensors into a model and drop
+// the TensorFile: the file's data is then never resident all at once beside the model (a full-size model
+// file is 211 MB). Same checks and errors as load_safetensors. The file must not be truncated while a
+// view of it is alive.
+TensorFile map_safetensors(const std::string& path);
 
 // Serializes tensors (any device/dtype among F64 F32 F16 BF16 I64 I32 I16 I8 U8 BOOL; made contiguous and
 // moved to CPU) in name order without gaps; header padded with spaces to a multiple of 8. With `digest`
@@ -40,8 +55,10 @@ void save_safetensors(const std::string& path, const std::map<std::string, torch
 
 inline constexpr const char* kDigestKey = "ha2g.digest";
 // The digest of CPU-contiguous tensors and the metadata (all but kDigestKey itself) as 16 hex digits.
+// `after` (optional) sees each tensor once it has been hashed.
 std::string tensor_digest(const std::map<std::string, torch::Tensor>& tensors,
-                          const std::map<std::string, std::string>& metadata);
+                          const std::map<std::string, std::string>& metadata,
+                          const std::function<void(const torch::Tensor&)>& after = {});
 
 // dtype ↔ safetensors dtype string ("F32"...); Error for unsupported dtypes.
 std::string safetensors_dtype_name(torch::ScalarType t);

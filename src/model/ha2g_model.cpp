@@ -65,6 +65,27 @@ void HA2GModelImpl::set_gru_backend(GruBackend b) {
   dis->gru_backend = b;
 }
 
+int64_t HA2GModelImpl::share_equal_embeddings() {
+  torch::NoGradGuard ng;
+  std::vector<torch::Tensor> kept;
+  int64_t freed = 0;
+  auto visit = [&](TextEncoderTCN& te) {
+    if (!te || !te->embedding) return;
+    torch::Tensor& w = te->embedding->weight;
+    for (const auto& k : kept)
+      if (k.sizes() == w.sizes() && k.scalar_type() == w.scalar_type() && k.device() == w.device() &&
+          k.data_ptr() != w.data_ptr() && torch::equal(k, w)) {
+        freed += w.numel() * int64_t(w.element_size());
+        w.set_data(k);  // the parameter (member and registered entry alike) now views k's storage
+        return;
+      }
+    kept.push_back(w);
+  };
+  for (auto& g : generators) visit(g->text_encoder);
+  visit(text);
+  return freed;
+}
+
 AudioFeatures HA2GModelImpl::encode_audio(const torch::Tensor& spec, const torch::Tensor& vid,
                                           const torch::Tensor& ref_frames) {
   if (cfg_.identity == IdentityInput::kFrames) {

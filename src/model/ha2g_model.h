@@ -28,6 +28,11 @@ struct HA2GModelImpl : torch::nn::Module {
   PoseGenerator& generator(int level) { return generators.at(size_t(level)); }  // 0-based
   // Sets the GRU backend of every generator and the discriminator.
   void set_gru_backend(GruBackend b);
+  // For inference only: the text encoders' word embeddings that hold equal values share one storage (the
+  // published code gives every text encoder the same pretrained table, so imported published models hold
+  // seven equal copies: 31 MB each at a 26k-word vocabulary). Returns the bytes given back. Not for a
+  // model that will be trained: the tables would then be trained as one.
+  int64_t share_equal_embeddings();
   // Audio features for a spectrogram batch (B, n_mels, 69|70): style from speaker ids (identity speaker)
   // or from reference frames (identity frames; frames may be undefined → f_id ~ N(0,I)).
   AudioFeatures encode_audio(const torch::Tensor& spec, const torch::Tensor& vid, const torch::Tensor& ref_frames = {});

@@ -80,6 +80,7 @@ void load_state_dict(torch::nn::Module& m, const StateDict& sd, const std::strin
     }
     if (opt.check_finite && src.is_floating_point() && src.numel() > 0 && !torch::isfinite(src).all().item<bool>())
       pr.nonfinite.push_back(name);
+    if (opt.release) opt.release(src);
   }
   if (!opt.allow_unexpected)
     for (const auto& [name, t] : sd)
@@ -90,6 +91,7 @@ void load_state_dict(torch::nn::Module& m, const StateDict& sd, const std::strin
     auto it = sd.find(name);
     if (it == sd.end()) continue;
     dst.copy_(it->second.to(dst.device(), dst.scalar_type()));
+    if (opt.release) opt.release(it->second);
   }
 }
 

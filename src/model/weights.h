@@ -1,6 +1,7 @@
 // State dicts of our modules (published names) and a STRICT loader that reports every missing, unexpected
 // or mis-shaped tensor by name and rejects non-finite weights.
 #pragma once
+#include <functional>
 #include <torch/torch.h>
 
 #include <map>
@@ -17,6 +18,9 @@ struct LoadOptions {
   bool allow_missing = false;     // keep the module's current values for absent tensors
   bool allow_unexpected = false;  // ignore tensors the module does not have
   bool check_finite = true;       // NaN / Inf in a floating tensor → Error naming it
+  // Called with each source tensor once it has been read (finite check) and once copied: a mapped file's
+  // loader gives its pages back there (TensorFile::release), so the file is never resident beside the model.
+  std::function<void(const torch::Tensor&)> release;
 };
 
 // Copies `sd` (names relative to `m`) into `m` under NoGrad, converting dtype (e.g. float16 files into

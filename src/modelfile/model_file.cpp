@@ -88,7 +88,9 @@ void save_baseline_file(const std::string& path, BaselineModel& model, const Mod
 }
 
 static LoadedModel load_model_impl(const std::string& path, torch::Device device, bool build) {
-  TensorFile tf = load_safetensors(path);
+  // Mapped: the model gets the only resident copy of the weights (loading a full-size file had held the
+  // file's tensors and the model at once: 211 MB more peak RSS).
+  const TensorFile tf = map_safetensors(path);
   LoadedModel r = read_model_meta(tf, path);
   if (!build) return r;
   require(r.config.model == ModelKind::kHierarchy, path,
@@ -100,7 +102,9 @@ static LoadedModel load_model_impl(const std::string& path, torch::Device device
   StateDict sd = tf.tensors;
   if (!r.has_discriminator)  // keep the freshly initialised D (inference does not use it)
     for (auto& [k, v] : state_dict(*r.model->dis, "dis.")) sd.emplace(k, v);
-  load_state_dict(*r.model, sd, path);
+  LoadOptions lo;
+  lo.release = [&tf](const torch::Tensor& t) { tf.release(t); };
+  load_state_dict(*r.model, sd, path, lo);
   r.model->eval();
   r.model->to(device);
   return r;
@@ -109,7 +113,7 @@ static LoadedModel load_model_impl(const std::string& path, torch::Device device
 LoadedModel load_model_file(const std::string& path, torch::Device device) { return load_model_impl(path, device, true); }
 
 LoadedBaseline load_baseline_file(const std::string& path, torch::Device device) {
-  TensorFile tf = load_safetensors(path);
+  const TensorFile tf = map_safetensors(path);  // the model gets the only resident copy of the weights
   LoadedModel m = read_model_meta(tf, path);
   require(m.config.model != ModelKind::kHierarchy, path, "holds an HA2G model, not a baseline");
   LoadedBaseline r;
@@ -119,7 +123,9 @@ LoadedBaseline load_baseline_file(const std::string& path, torch::Device device)
   StateDict sd = tf.tensors;
   if (!m.has_discriminator && r.model->discriminator())  // keep the fresh D (inference does not use it)
     for (auto& [k, v] : state_dict(*r.model->discriminator(), "dis.")) sd.emplace(k, v);
-  load_state_dict(*r.model, sd, path);
+  LoadOptions lo;
+  lo.release = [&tf](const torch::Tensor& t) { tf.release(t); };
+  load_state_dict(*r.model, sd, path, lo);
   r.model->eval();
   r.model->to(device);
   return r;
