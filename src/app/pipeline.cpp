@@ -1,6 +1,8 @@
 // The generate/say pipeline (see pipeline.h).
 #include "app/pipeline.h"
 
+#include <malloc.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -100,7 +102,9 @@ PipelineModel load_pipeline_model(const std::string& path, const std::string& de
   if (model_file_kind(pm.path) == ModelKind::kHierarchy) {
     pm.loaded = load_model_file(pm.path, parse_device(device));
     pm.loaded.model->eval();
-    pm.loaded.model->share_equal_embeddings();  // generation only reads the model
+    // Generation only reads the model; what the sharing frees goes back to the system at once (a server
+    // holds the model for its lifetime).
+    if (pm.loaded.model->share_equal_embeddings() > 0) ::malloc_trim(0);
   } else {
     pm.baseline = load_baseline_file(pm.path, parse_device(device));
     pm.baseline.model->eval();
