@@ -124,8 +124,9 @@ torch::Tensor parse_npy(std::string_view b, const std::string& src) {
 
 torch::Tensor load_npy(const std::string& path) { return parse_npy(read_file(path), path); }
 
-std::string serialize_npy(const torch::Tensor& t0) {
-  torch::Tensor t = t0.detach().to(torch::kCPU).contiguous();
+namespace {
+// The header of a .npy file for the CPU-contiguous tensor t.
+std::string npy_header(const torch::Tensor& t) {
   const NpyType* nt = nullptr;
   for (const auto& x : kTypes)
     if (x.type == t.scalar_type()) nt = &x;
@@ -141,10 +142,25 @@ std::string serialize_npy(const torch::Tensor& t0) {
   out.push_back(char(h.size() & 0xff));
   out.push_back(char(h.size() >> 8));
   out += h;
+  return out;
+}
+}  // namespace
+
+std::string serialize_npy(const torch::Tensor& t0) {
+  const torch::Tensor t = t0.detach().to(torch::kCPU).contiguous();
+  std::string out = npy_header(t);
   out.append(static_cast<const char*>(t.data_ptr()), size_t(t.numel()) * t.element_size());
   return out;
 }
 
-void save_npy(const std::string& path, const torch::Tensor& t) { write_bytes_atomic(path, serialize_npy(t)); }
+void save_npy(const std::string& path, const torch::Tensor& t0) {
+  // Written from the tensor's memory (no image of the file in memory: an hour of keypoints is 28 MB).
+  const torch::Tensor t = t0.detach().to(torch::kCPU).contiguous();
+  const std::string h = npy_header(t);
+  write_file_atomic(path, [&](std::ostream& os) {
+    os.write(h.data(), std::streamsize(h.size()));
+    os.write(static_cast<const char*>(t.data_ptr()), std::streamsize(size_t(t.numel()) * t.element_size()));
+  });
+}
 
 }  // namespace ha2g

@@ -525,6 +525,11 @@ void write_joint(std::ostream& os, const BvhSkeleton& sk, int id, int depth) {
 }  // namespace
 
 void write_bvh(std::ostream& os, const BvhSkeleton& sk, const float* values, int64_t n_frames, double frame_time) {
+  write_bvh_header(os, sk, n_frames, frame_time);
+  write_bvh_frames(os, sk, values, n_frames);
+}
+
+void write_bvh_header(std::ostream& os, const BvhSkeleton& sk, int64_t n_frames, double frame_time) {
   require(!sk.joints.empty() && n_frames > 0, "bvh", "no motion to write");
   require(frame_time > 0 && std::isfinite(frame_time), "bvh", "the frame time must be positive");
   os << "HIERARCHY\n";
@@ -532,6 +537,10 @@ void write_bvh(std::ostream& os, const BvhSkeleton& sk, const float* values, int
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.8f", frame_time);
   os << "MOTION\nFrames: " << n_frames << "\nFrame Time: " << buf << "\n";
+}
+
+void write_bvh_frames(std::ostream& os, const BvhSkeleton& sk, const float* values, int64_t n_frames) {
+  require(!sk.joints.empty(), "bvh", "no skeleton");
   // A file lists the channels joint by joint in the order the hierarchy is written (depth-first).
   std::vector<int> order;
   std::function<void(int)> dfs = [&](int id) {

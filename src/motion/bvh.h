@@ -90,6 +90,10 @@ void pose_to_channels(const BvhSkeleton& sk, const std::vector<Mat3>& local, con
 
 // BVH text: the hierarchy of `sk` (its channel layout and end sites unchanged) and `n_frames` lines of values.
 void write_bvh(std::ostream& os, const BvhSkeleton& sk, const float* values, int64_t n_frames, double frame_time);
+// The same in parts, for writers that make the values a block of frames at a time: the hierarchy and the
+// MOTION header (for `n_frames` frames), then the frames' lines (any number of calls, n_frames in all).
+void write_bvh_header(std::ostream& os, const BvhSkeleton& sk, int64_t n_frames, double frame_time);
+void write_bvh_frames(std::ostream& os, const BvhSkeleton& sk, const float* values, int64_t n_frames);
 // Atomic file version.
 void write_bvh_file(const std::string& path, const BvhSkeleton& sk, const float* values, int64_t n_frames,
                     double frame_time);

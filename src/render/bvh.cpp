@@ -73,26 +73,34 @@ void write_bvh_stream(std::ostream& os, const Motion& m, const BvhOptions& opt) 
   const Hierarchy h = build_hierarchy(sk, opt.scale);
   const size_t N = h.sk.joints.size();
   const int64_t T = m.n_frames();
-  torch::Tensor dirs = unit_directions(m).to(torch::kFloat64).contiguous();  // (T, B, 3)
-  const double* d = dirs.data_ptr<double>();
-  std::vector<float> values(size_t(T) * size_t(h.sk.n_channels));
+  const torch::Tensor dirs_all = unit_directions(m);  // (T, B, 3)
+  // A block of frames at a time (double directions, channel values, text), so an hour of motion needs
+  // no whole-length buffers beyond the motion itself.
+  const int64_t kBlock = 1024;
+  std::vector<float> values(size_t(std::min(T, kBlock)) * size_t(h.sk.n_channels));
   std::vector<Mat3> local(N), global(N);
-  for (int64_t t = 0; t < T; ++t) {
-    for (size_t i = 0; i < N; ++i) {
-      const int p = h.sk.joints[i].parent;
-      const Mat3 parent = p < 0 ? motion::identity3() : global[size_t(p)];
-      local[i] = motion::identity3();
-      if (h.bone[i] >= 0) {
-        const double* v = d + (t * sk.n_bones() + h.bone[i]) * 3;
-        const Vec3 target = motion::normalized(to_bvh({v[0], v[1], v[2]}));
-        // Swing in the parent's frame: where the parent carries the rest direction → the target.
-        local[i] = motion::rotation_between(h.rest_dir[i], motion::normalized(motion::rotate(motion::transpose(parent), target)));
+  motion::write_bvh_header(os, h.sk, T, 1.0 / m.fps);
+  for (int64_t t0 = 0; t0 < T; t0 += kBlock) {
+    const int64_t nb = std::min(kBlock, T - t0);
+    const torch::Tensor dirs = dirs_all.narrow(0, t0, nb).to(torch::kFloat64).contiguous();
+    const double* d = dirs.data_ptr<double>();
+    for (int64_t t = 0; t < nb; ++t) {
+      for (size_t i = 0; i < N; ++i) {
+        const int p = h.sk.joints[i].parent;
+        const Mat3 parent = p < 0 ? motion::identity3() : global[size_t(p)];
+        local[i] = motion::identity3();
+        if (h.bone[i] >= 0) {
+          const double* v = d + (t * sk.n_bones() + h.bone[i]) * 3;
+          const Vec3 target = motion::normalized(to_bvh({v[0], v[1], v[2]}));
+          // Swing in the parent's frame: where the parent carries the rest direction → the target.
+          local[i] = motion::rotation_between(h.rest_dir[i], motion::normalized(motion::rotate(motion::transpose(parent), target)));
+        }
+        global[i] = motion::mul(parent, local[i]);
       }
-      global[i] = motion::mul(parent, local[i]);
+      motion::pose_to_channels(h.sk, local, {0, 0, 0}, values.data() + size_t(t) * size_t(h.sk.n_channels));
     }
-    motion::pose_to_channels(h.sk, local, {0, 0, 0}, values.data() + size_t(t) * size_t(h.sk.n_channels));
+    motion::write_bvh_frames(os, h.sk, values.data(), nb);
   }
-  motion::write_bvh(os, h.sk, values.data(), T, 1.0 / m.fps);
 }
 
 std::string bvh_string(const Motion& m, const BvhOptions& opt) {
