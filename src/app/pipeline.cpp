@@ -159,15 +159,19 @@ PipelineReport run_pipeline_on(const PipelineModel& pm, const PipelineSpeech& sp
   PipelineReport rep;
   check_pipeline_inputs(speech.samples, opt);
   nlohmann::json audio_info = audio_info_in;
+  // A streamed file's "audio" block: what its decoder says, with the caller's fields.
+  auto describe_input = [&](const AudioStreamInfo& ai) {
+    nlohmann::json j = media::audio_input_json(*speech.input, ai);
+    j.update(audio_info_in);
+    audio_info = j;
+  };
   // Baselines read the samples whole (some take the waveform).
   std::vector<float> loaded;
   const std::vector<float>* samples = speech.samples;
   if (!samples && pm.is_baseline()) {
     AudioStreamInfo ai;
     loaded = media::load_audio_input(*speech.input, &ai);
-    nlohmann::json j = media::audio_input_json(*speech.input, ai);
-    j.update(audio_info);
-    audio_info = j;
+    describe_input(ai);
     samples = &loaded;
   }
 
@@ -199,11 +203,8 @@ PipelineReport run_pipeline_on(const PipelineModel& pm, const PipelineSpeech& sp
     HA2GModel model = pm.loaded.model;
     const std::unique_ptr<AudioReader> reader = media::open_audio_input(*speech.input);
     rep.result = generate_from_stream(model, [&](float* d, int64_t n) { return reader->read(d, n); }, g);
-    for (const auto& w : reader->info().warnings)
-      std::fprintf(stderr, "warning: %s: %s\n", speech.input->path.c_str(), w.c_str());
-    nlohmann::json j = media::audio_input_json(*speech.input, reader->info());
-    j.update(audio_info);
-    audio_info = j;
+    media::print_reader_warnings(*speech.input, reader->info());
+    describe_input(reader->info());
   }
   const GenerateResult& r = rep.result;
   const double duration = r.audio_seconds;

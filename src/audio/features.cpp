@@ -215,30 +215,38 @@ torch::Tensor mel_power(const float* x, int64_t n, const MelOptions& o) {
   return mel_of_signal(x, n, o.n_fft, o.hop_length, o.pad, mel_basis(o.sample_rate, o.n_fft, o.n_mels, o.fmin, o.fmax));
 }
 
-torch::Tensor power_to_db(const torch::Tensor& S0, double ref, double amin, double top_db) {
-  require(amin > 0, "power_to_db", "amin must be positive");
-  torch::Tensor S = S0.to(torch::kFloat32).contiguous();
-  require(S.numel() > 0, "power_to_db", "empty spectrogram");
-  const float* s = S.data_ptr<float>();
-  const int64_t N = S.numel();
+namespace {
+// power_to_db's float32 arithmetic in place over the pieces of one spectrogram (contiguous float spans):
+// the maximum and the reference over all of them, then the dB and its floor.
+using Span = std::pair<float*, int64_t>;
+void power_to_db_in_place(const std::vector<Span>& spans, double ref, double amin, double top_db) {
   const float amin32 = float(amin);
   float smax = -std::numeric_limits<float>::infinity();
-  for (int64_t i = 0; i < N; ++i) smax = std::max(smax, s[i]);
+  for (const auto& [s, N] : spans)
+    for (int64_t i = 0; i < N; ++i) smax = std::max(smax, s[i]);
   const double ref_value = ref < 0 ? double(smax) : ref;
   const float r32 = float(10.0 * std::log10(std::max(amin, ref_value)));
-  torch::Tensor out = torch::empty_like(S);
-  float* o = out.data_ptr<float>();
   float lmax = -std::numeric_limits<float>::infinity();
-  for (int64_t i = 0; i < N; ++i) {
-    float a = std::max(amin32, s[i]);
-    float l1 = 10.0f * log10_f32(a);
-    o[i] = l1 - r32;
-    lmax = std::max(lmax, o[i]);
-  }
+  for (const auto& [s, N] : spans)
+    for (int64_t i = 0; i < N; ++i) {
+      float a = std::max(amin32, s[i]);
+      float l1 = 10.0f * log10_f32(a);
+      s[i] = l1 - r32;
+      lmax = std::max(lmax, s[i]);
+    }
   if (top_db >= 0) {
     const float floor = float(double(lmax) - top_db);
-    for (int64_t i = 0; i < N; ++i) o[i] = std::max(o[i], floor);
+    for (const auto& [s, N] : spans)
+      for (int64_t i = 0; i < N; ++i) s[i] = std::max(s[i], floor);
   }
+}
+}  // namespace
+
+torch::Tensor power_to_db(const torch::Tensor& S0, double ref, double amin, double top_db) {
+  require(amin > 0, "power_to_db", "amin must be positive");
+  torch::Tensor out = S0.to(torch::kFloat32).contiguous().clone();
+  require(out.numel() > 0, "power_to_db", "empty spectrogram");
+  power_to_db_in_place({{out.data_ptr<float>(), out.numel()}}, ref, amin, top_db);
   return out;
 }
 
@@ -361,33 +369,14 @@ std::vector<double> onset_times(const float* x, int64_t n, const OnsetOptions& o
 
 torch::Tensor log_mel_db_blockwise(const float* x, int64_t n, const MelOptions& o, int64_t block_frames) {
   require(x != nullptr && n > 0, "audio", "no samples");
-  require(block_frames >= 1, "log_mel_db_blockwise", "block_frames must be ≥ 1");
-  const int64_t hop = o.hop_length;
-  const int64_t T = 1 + n / hop;
-  // Short input: one call (identical by construction).
-  if (T <= block_frames + 2 || o.n_fft != 2 * hop) {
-    MelOptions m = o;
-    torch::Tensor S = mel_power(x, n, m);
-    torch::Tensor db = power_to_db(S, -1.0, o.amin, o.top_db);
-    return o.float16_output ? db.to(torch::kHalf).to(torch::kFloat32) : db;
-  }
-  // Frame f is centred at f·hop with a window of n_fft = 2·hop samples, so frames [f0, f1) need samples
-  // [(f0 − 1)·hop, f1·hop): a segment with that extent, centred with padding as usual, reproduces them
-  // as its local frames 1..(f1 − f0). At the ends of the input the segment's own padding IS the global
-  // padding, so the first block starts at sample 0 (local frame k = global k) and the last one ends at n.
-  torch::Tensor S = torch::empty({o.n_mels, T}, torch::kFloat32);
-  for (int64_t f0 = 0; f0 < T; f0 += block_frames) {
-    // A tiny last block would make a segment too short for reflect padding: fold it into this one.
-    const int64_t f1 = T - (f0 + block_frames) < 4 ? T : f0 + block_frames;
-    const int64_t s0 = f0 == 0 ? 0 : (f0 - 1) * hop;
-    const int64_t s1 = f1 == T ? n : f1 * hop;
-    torch::Tensor part = mel_power(x + s0, s1 - s0, o);
-    const int64_t first = f0 == 0 ? 0 : 1;
-    S.narrow(1, f0, f1 - f0).copy_(part.narrow(1, first, f1 - f0));
-    if (f1 == T) break;
-  }
-  torch::Tensor db = power_to_db(S, -1.0, o.amin, o.top_db);
-  return o.float16_output ? db.to(torch::kHalf).to(torch::kFloat32) : db;
+  int64_t pos = 0;
+  const SampleSource from_memory = [&](float* dst, int64_t max) {
+    const int64_t k = std::min(max, n - pos);
+    std::copy(x + pos, x + pos + k, dst);
+    pos += k;
+    return k;
+  };
+  return log_mel_db_stream(from_memory, o, nullptr, block_frames).to(torch::kFloat32);
 }
 
 namespace {
@@ -426,17 +415,21 @@ torch::Tensor log_mel_db_stream(const SampleSource& read, const MelOptions& o, i
     }
   };
   if (o.n_fft != 2 * hop) {
-    // Other geometries: log_mel_db_blockwise takes the whole signal in one call; so does this.
+    // Other geometries do not split into blocks this way: the whole signal in one call.
     fill(std::numeric_limits<int64_t>::max());
     require(total > 0, "audio", "no samples");
     if (n_samples) *n_samples = total;
-    torch::Tensor db = log_mel_db_blockwise(buf.data(), total, o, block_frames);
+    torch::Tensor db = log_mel_db(buf.data(), total, o);
     return o.float16_output ? db.to(torch::kHalf) : db;
   }
-  // The blocks of log_mel_db_blockwise: frames [f0, f1) from samples [(f0 − 1)·hop, f1·hop), the last
-  // block running to the end. That block [f0, f0 + block_frames) is not the last exactly when the input
-  // has at least (f0 + block_frames + 3)·hop samples (T = 1 + n/hop ≥ f0 + block_frames + 4), so reading
-  // that far ahead decides it without knowing the length.
+  // Frame f is centred at f·hop with a window of n_fft = 2·hop samples, so frames [f0, f1) need samples
+  // [(f0 − 1)·hop, f1·hop): a segment with that extent, centred with padding as usual, reproduces them as
+  // its local frames 1..(f1 − f0). At the ends of the input the segment's own padding IS the global
+  // padding, so the first block starts at sample 0 (local frame k = global k) and the last one ends at n;
+  // a tiny last block (< 4 frames) would be too short for reflect padding and is folded into the one
+  // before. So block [f0, f0 + block_frames) is not the last exactly when the input has at least
+  // (f0 + block_frames + 3)·hop samples (T = 1 + n/hop ≥ f0 + block_frames + 4): reading that far ahead
+  // decides it without knowing the length.
   std::vector<torch::Tensor> parts;  // (n_mels, frames) power, contiguous
   for (int64_t f0 = 0;;) {
     fill((f0 + block_frames + 3) * hop);
@@ -458,33 +451,20 @@ torch::Tensor log_mel_db_stream(const SampleSource& read, const MelOptions& o, i
   }
   if (n_samples) *n_samples = total;
   std::vector<float>().swap(buf);
-  // power_to_db(ref = max, amin, top_db) over all parts, in the same float32 arithmetic, in place.
+  // power_to_db(ref = max) over all parts, in place; then one tensor (half: round to nearest, as .to(kHalf)).
   require(o.amin > 0, "power_to_db", "amin must be positive");
-  float smax = -std::numeric_limits<float>::infinity();
+  std::vector<Span> spans;
   int64_t T = 0;
-  for (const auto& p : parts) {
-    const float* s = p.data_ptr<float>();
-    for (int64_t i = 0, N = p.numel(); i < N; ++i) smax = std::max(smax, s[i]);
+  for (auto& p : parts) {
+    spans.push_back({p.data_ptr<float>(), p.numel()});
     T += p.size(1);
   }
-  const float r32 = float(10.0 * std::log10(std::max(o.amin, double(smax))));
-  const float amin32 = float(o.amin);
-  float lmax = -std::numeric_limits<float>::infinity();
-  for (auto& p : parts) {
-    float* s = p.data_ptr<float>();
-    for (int64_t i = 0, N = p.numel(); i < N; ++i) {
-      s[i] = 10.0f * log10_f32(std::max(amin32, s[i])) - r32;
-      lmax = std::max(lmax, s[i]);
-    }
-  }
-  const float floor = o.top_db >= 0 ? float(double(lmax) - o.top_db) : -std::numeric_limits<float>::infinity();
+  power_to_db_in_place(spans, -1.0, o.amin, o.top_db);
   torch::Tensor out = torch::empty({o.n_mels, T}, o.float16_output ? torch::kHalf : torch::kFloat32);
   int64_t t0 = 0;
   for (auto& p : parts) {
     const int64_t F = p.size(1);
-    float* s = p.data_ptr<float>();
-    for (int64_t i = 0, N = p.numel(); i < N; ++i) s[i] = std::max(s[i], floor);
-    out.narrow(1, t0, F).copy_(p);  // to half: round to nearest, as Tensor::to(kHalf)
+    out.narrow(1, t0, F).copy_(p);
     t0 += F;
     p = torch::Tensor();  // free as we go
   }

@@ -327,10 +327,13 @@ std::unique_ptr<AudioReader> open_audio_input(const AudioInput& in) {
 std::vector<float> load_audio_input(const AudioInput& in, AudioStreamInfo* info) {
   auto r = open_audio_input(in);
   std::vector<float> x = r->read_all();
-  // Every command reads speech through here: what the reader read through is said once, on stderr.
-  for (const auto& w : r->info().warnings) std::fprintf(stderr, "warning: %s: %s\n", in.path.c_str(), w.c_str());
+  print_reader_warnings(in, r->info());
   if (info) *info = r->info();
   return x;
+}
+
+void print_reader_warnings(const AudioInput& in, const AudioStreamInfo& info) {
+  for (const auto& w : info.warnings) std::fprintf(stderr, "warning: %s: %s\n", in.path.c_str(), w.c_str());
 }
 
 nlohmann::json audio_input_json(const AudioInput& in, const AudioStreamInfo& info) {

@@ -53,6 +53,9 @@ std::unique_ptr<AudioReader> open_audio_input(const AudioInput& in);
 // All of it; `info` (optional) receives what was decoded. The reader's warnings (AudioStreamInfo::warnings)
 // are printed to stderr as "warning: <file>: <text>".
 std::vector<float> load_audio_input(const AudioInput& in, AudioStreamInfo* info = nullptr);
+// What a reader read through (AudioStreamInfo::warnings), once, on stderr as "warning: <file>: <text>"
+// (load_audio_input does it; callers that read an AudioReader themselves call it at the end).
+void print_reader_warnings(const AudioInput& in, const AudioStreamInfo& info);
 
 // The "audio" block of gestures.json: file, stream, window, backend, container, codec, native format.
 nlohmann::json audio_input_json(const AudioInput& in, const AudioStreamInfo& info);
