@@ -11,10 +11,12 @@
 #include <cctype>
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <memory>
 #include <streambuf>
+#include <vector>
 
 #include "common/error.h"
 
@@ -179,31 +181,107 @@ void rename_atomic(const std::string& tmp, const std::string& path) {
   fsync_dirfd(dir.fd);
 }
 
-void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write) {
-  const Split s = split_path(path);
-  Fd dir(open_dir(s.dir, path));
+struct AtomicOutput::State {
+  Split split;
+  Fd dir;
+  Fd file;
   std::string name;
-  Fd f(create_exclusive(dir.fd, s.name, &name, path));
-  auto discard = [&] { ::unlinkat(dir.fd, name.c_str(), 0); };
-  try {
-    FdBuf buf(f.fd);
-    std::ostream out(&buf);
-    write(out);
-    out.flush();
-    if (!out) fail(path, "write failed (disk full?)");
-    if (::fsync(f.fd) != 0) fail(path, "cannot sync to disk: " + errno_text());
-  } catch (...) {
-    discard();
-    throw;
+  std::unique_ptr<FdBuf> buf;
+  std::unique_ptr<std::ostream> out;
+  bool committed = false;
+};
+
+AtomicOutput::AtomicOutput(const std::string& path) : path_(path), s_(std::make_unique<State>()) {
+  s_->split = split_path(path);
+  s_->dir.fd = open_dir(s_->split.dir, path);
+  s_->file.fd = create_exclusive(s_->dir.fd, s_->split.name, &s_->name, path);
+  s_->buf = std::make_unique<FdBuf>(s_->file.fd);
+  s_->out = std::make_unique<std::ostream>(s_->buf.get());
+}
+
+AtomicOutput::~AtomicOutput() {
+  if (s_ && !s_->committed) ::unlinkat(s_->dir.fd, s_->name.c_str(), 0);
+}
+
+std::ostream& AtomicOutput::stream() { return *s_->out; }
+
+void AtomicOutput::commit() {
+  require(!s_->committed, path_, "already written");
+  s_->out->flush();
+  if (!*s_->out) fail(path_, "write failed (disk full?)");
+  if (::fsync(s_->file.fd) != 0) fail(path_, "cannot sync to disk: " + errno_text());
+  ::close(s_->file.fd);
+  s_->file.fd = -1;
+  if (::renameat(s_->dir.fd, s_->name.c_str(), s_->dir.fd, s_->split.name.c_str()) != 0) fail(path_, "cannot write: " + errno_text());
+  s_->committed = true;
+  fsync_dirfd(s_->dir.fd);
+}
+
+void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write) {
+  AtomicOutput out(path);
+  write(out.stream());
+  out.commit();
+}
+
+ScratchFile::ScratchFile(const std::string& dir) {
+  where_ = dir;
+  if (where_.empty()) {
+    std::error_code ec;
+    where_ = fs::temp_directory_path(ec).string();
+    if (ec) fail(std::getenv("TMPDIR") ? std::getenv("TMPDIR") : "TMPDIR", "no temp folder: " + ec.message());
   }
-  ::close(f.fd);
-  f.fd = -1;
-  if (::renameat(dir.fd, name.c_str(), dir.fd, s.name.c_str()) != 0) {
-    std::string why = errno_text();
-    discard();
-    fail(path, "cannot write: " + why);
+  fd_ = ::open(where_.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
+  if (fd_ < 0) {
+    // Filesystems without O_TMPFILE: a new name, unlinked at once.
+    Fd d(open_dir(where_, where_));
+    std::string name;
+    for (int attempt = 0; attempt < 16 && fd_ < 0; ++attempt) {
+      name = temp_name("scratch", ".tmp");
+      fd_ = ::openat(d.fd, name.c_str(), O_RDWR | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
+      if (fd_ < 0 && errno != EEXIST) break;
+    }
+    if (fd_ < 0) fail(where_, "cannot create a scratch file: " + errno_text());
+    ::unlinkat(d.fd, name.c_str(), 0);
   }
-  fsync_dirfd(dir.fd);
+}
+
+ScratchFile::~ScratchFile() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void ScratchFile::append(const void* data, size_t n) {
+  const char* p = static_cast<const char*>(data);
+  while (n > 0) {
+    const ssize_t w = ::pwrite(fd_, p, n, off_t(size_));
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) fail(where_, "cannot write a scratch file (disk full?): " + errno_text());
+    p += w;
+    n -= size_t(w);
+    size_ += uint64_t(w);
+  }
+}
+
+void ScratchFile::read_at(uint64_t offset, void* dst, size_t n) const {
+  require(offset <= size_ && n <= size_ - offset, where_, "scratch file read out of range");
+  char* p = static_cast<char*>(dst);
+  while (n > 0) {
+    const ssize_t r = ::pread(fd_, p, n, off_t(offset));
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) fail(where_, "cannot read a scratch file back: " + (r < 0 ? errno_text() : std::string("short read")));
+    p += r;
+    n -= size_t(r);
+    offset += uint64_t(r);
+  }
+}
+
+void ScratchFile::copy_to(std::ostream& os) const {
+  std::vector<char> buf(size_t(1) << 20);
+  for (uint64_t at = 0; at < size_;) {
+    const size_t n = size_t(std::min<uint64_t>(buf.size(), size_ - at));
+    read_at(at, buf.data(), n);
+    os.write(buf.data(), std::streamsize(n));
+    at += n;
+  }
 }
 
 void write_bytes_atomic(const std::string& path, std::string_view bytes) {

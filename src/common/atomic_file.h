@@ -3,7 +3,9 @@
 // target, fsync of the folder — no half-written file is ever visible under the final name, and a crash
 // leaves at most a hidden ".<name>.<random>.tmp" that remove_stale_temps() cleans up.
 #pragma once
+#include <cstdint>
 #include <functional>
+#include <memory>
 #include <ostream>
 #include <string>
 #include <string_view>
@@ -16,6 +18,45 @@ void write_file_atomic(const std::string& path, const std::function<void(std::os
 
 // Same for a byte buffer.
 void write_bytes_atomic(const std::string& path, std::string_view bytes);
+
+// write_file_atomic for output produced over time (a writer fed a block at a time): the constructor
+// creates the temporary, stream() writes it, commit() flushes, fsyncs and renames it to `path`; destroyed
+// without commit() (an exception, an abandoned run), the temporary is removed.
+class AtomicOutput {
+ public:
+  explicit AtomicOutput(const std::string& path);
+  ~AtomicOutput();
+  AtomicOutput(const AtomicOutput&) = delete;
+  AtomicOutput& operator=(const AtomicOutput&) = delete;
+  std::ostream& stream();
+  void commit();
+  const std::string& path() const { return path_; }
+
+ private:
+  struct State;
+  std::string path_;
+  std::unique_ptr<State> s_;
+};
+
+// An unnamed read-write file (O_TMPFILE, or created and unlinked at once) in `dir`, "" = the system's temp
+// folder (TMPDIR): scratch space that disappears when closed or when the process dies. Error naming `dir`
+// when none can be made.
+class ScratchFile {
+ public:
+  explicit ScratchFile(const std::string& dir = "");
+  ~ScratchFile();
+  ScratchFile(const ScratchFile&) = delete;
+  ScratchFile& operator=(const ScratchFile&) = delete;
+  void append(const void* data, size_t n);           // at the end; Error when the disk is full
+  void read_at(uint64_t offset, void* dst, size_t n) const;  // Error on a short read
+  uint64_t size() const { return size_; }
+  void copy_to(std::ostream& os) const;              // the whole content, in blocks
+
+ private:
+  int fd_ = -1;
+  uint64_t size_ = 0;
+  std::string where_;
+};
 
 // For tools that write through a C API (cairo, FFmpeg, libsndfile): creates (exclusively, mode 0666 & umask)
 // an empty temporary file next to `path` and returns its name; the tool then writes it by name. Commit with
