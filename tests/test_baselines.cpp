@@ -348,7 +348,7 @@ TEST(BaselineGenerate, PipelineWritesEveryOutputForABaselineFile) {
     auto rep = run_pipeline(tone(3.0), {{"hello", 0.1, 0.6}, {"world", 0.7, 1.2}}, {{"file", "synthetic"}}, p);
     EXPECT_EQ(rep.written.size(), p.formats.size()) << enum_name(k);
     for (const auto& f : p.formats) EXPECT_TRUE(fs::exists(p.out_dir + "/gestures." + f)) << f;
-    EXPECT_EQ(rep.result.normalized.size(0), 45);  // 3 s at 15 fps
+    EXPECT_EQ(rep.result.n_frames, 45);  // 3 s at 15 fps
     Motion back = load_motion(p.out_dir + "/gestures.json");
     EXPECT_EQ(back.n_frames(), 45);
     EXPECT_EQ(back.info["model"]["method"], method_name(k));

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <fstream>
 #include <random>
 
@@ -94,6 +95,65 @@ TEST(InferMel, StreamEqualsBlockwiseWithoutHoldingTheSignal) {
       }
   SampleSource empty = [](float*, int64_t) { return int64_t(0); };
   EXPECT_THROW(log_mel_db_stream(empty, MelOptions{}), Error);
+}
+
+// The spool (scratch file or memory) gives log_mel_db_stream's values for any range of frames, and its
+// floor; without a usable temp folder it falls back to memory.
+TEST(InferMel, SpoolGivesTheStreamsValuesForAnyRange) {
+  for (int64_t n : {int64_t(700), int64_t(16000 * 5 + 77), int64_t((100 + 3) * 512 - 1)})
+    for (bool f16 : {true, false})
+      for (double top_db : {80.0, -1.0}) {
+        auto x = speechlike(n);
+        MelOptions o;
+        o.float16_output = f16;
+        o.top_db = top_db;
+        int64_t pos = 0;
+        SampleSource src = [&](float* dst, int64_t max) {
+          const int64_t k = std::min(max, n - pos);
+          std::copy(x.begin() + pos, x.begin() + pos + k, dst);
+          pos += k;
+          return k;
+        };
+        const torch::Tensor want = log_mel_db_blockwise(x.data(), n, o, 100);
+        for (auto where : {LogMelSpool::Storage::kScratchFile, LogMelSpool::Storage::kMemory}) {
+          pos = 0;
+          const LogMelSpool spool(src, o, 100, where);
+          SCOPED_TRACE("n " + std::to_string(n) + " f16 " + std::to_string(f16) + " top_db " + std::to_string(top_db));
+          EXPECT_EQ(spool.on_disk(), where == LogMelSpool::Storage::kScratchFile);
+          EXPECT_EQ(spool.n_samples(), n);
+          ASSERT_EQ(spool.n_frames(), want.size(1));
+          EXPECT_TRUE(torch::equal(spool.all().to(torch::kFloat32), want));
+          EXPECT_EQ(spool.all().scalar_type(), f16 ? torch::kHalf : torch::kFloat32);
+          EXPECT_EQ(spool.min_value(), want.min().item<float>());
+          const int64_t T = spool.n_frames();
+          for (auto [f0, k] : std::vector<std::pair<int64_t, int64_t>>{{0, 1}, {0, T}, {T - 1, 1}, {T / 3, T / 2}, {99, 3}}) {
+            if (f0 + k > T) continue;
+            EXPECT_TRUE(torch::equal(spool.frames(f0, k), want.narrow(1, f0, k))) << f0 << "+" << k;
+          }
+          EXPECT_THROW(spool.frames(T - 1, 2), Error);
+        }
+      }
+  // No writable temp folder: memory.
+  struct TmpDir {
+    const char* old = std::getenv("TMPDIR");
+    std::string keep = old ? old : "";
+    TmpDir() { setenv("TMPDIR", "/nonexistent/ha2g", 1); }
+    ~TmpDir() { old ? setenv("TMPDIR", keep.c_str(), 1) : unsetenv("TMPDIR"); }
+  };
+  std::optional<TmpDir> bogus_tmp;
+  bogus_tmp.emplace();
+  auto x = speechlike(16000);
+  int64_t pos = 0;
+  SampleSource src = [&](float* dst, int64_t max) {
+    const int64_t k = std::min<int64_t>(max, int64_t(x.size()) - pos);
+    std::copy(x.begin() + pos, x.begin() + pos + k, dst);
+    pos += k;
+    return k;
+  };
+  const LogMelSpool spool(src, MelOptions{});
+  bogus_tmp.reset();
+  EXPECT_FALSE(spool.on_disk());
+  EXPECT_TRUE(torch::equal(spool.all(), log_mel_db(x, MelOptions{})));
 }
 
 TEST(InferPlan, PublishedChunkLayoutAndSliceStarts) {
@@ -229,9 +289,25 @@ TEST(InferGenerate, FrameCallbackDeliversFinalFramesPerChunk) {
       next += b.normalized.size(0);
     }
     EXPECT_EQ(next, r.normalized.size(0));
-    const torch::Tensor before = r.normalized.clone();
+    const torch::Tensor before = r.normalized.clone(), first_block = blocks.front().normalized.clone();
     blocks.front().normalized.add_(1.0);  // the receiver owns its copy
     EXPECT_TRUE(torch::equal(r.normalized, before));
+    blocks.front().normalized.copy_(first_block);
+    // Without keeping the output (a window of one chunk): the same blocks, no result tensor.
+    std::vector<FrameBlock> windowed;
+    o.keep_output = false;
+    o.on_frames = [&](const FrameBlock& b) { windowed.push_back(b); };
+    auto w = generate_from_audio(m, x, o);
+    EXPECT_FALSE(w.normalized.defined());
+    EXPECT_EQ(w.n_frames, r.normalized.size(0));
+    ASSERT_EQ(windowed.size(), blocks.size());
+    for (size_t i = 0; i < blocks.size(); ++i) {
+      EXPECT_EQ(windowed[i].first, blocks[i].first);
+      EXPECT_EQ(windowed[i].total_frames, blocks[i].total_frames);
+      EXPECT_TRUE(torch::equal(windowed[i].normalized, blocks[i].normalized)) << "block " << i;
+    }
+    o.on_frames = nullptr;
+    EXPECT_THROW(generate_from_audio(m, x, o), Error);  // the frames would have nowhere to go
   }
   // Abandoning: the exception reaches the caller after the first chunk, nothing more is generated.
   GenerateOptions o;
@@ -289,6 +365,7 @@ TEST(InferPipeline, StreamedFileGivesTheSameGesturesAsSamplesInMemory) {
     p.height = 120;
     p.progress = false;
     p.seed = 5;
+    p.keep_result = true;
     p.out_dir = dir + "/streamed";
     const std::vector<Word> words = {{"hello", 0.1, 0.6}, {"world", 0.7, 1.2}};
     PipelineReport a = run_pipeline_streamed(in, words, {{"words_file", "w.tsv"}}, p);
@@ -336,7 +413,8 @@ TEST(InferPipeline, WritesAllOutputsAndFailsCleanly) {
   EXPECT_EQ(rep.written.size(), 4u);
   for (const char* ext : {"json", "npy", "bvh", "mp4"}) EXPECT_TRUE(fs::exists(p.out_dir + "/gestures." + ext)) << ext;
   EXPECT_EQ(rep.result.speaker, 2);
-  EXPECT_EQ(rep.result.normalized.size(0), 45);
+  EXPECT_EQ(rep.result.n_frames, 45);
+  EXPECT_FALSE(rep.result.normalized.defined());  // not kept: the files have it
   Motion back = load_motion(p.out_dir + "/gestures.json");
   EXPECT_EQ(back.n_frames(), 45);
   EXPECT_EQ(back.info["settings"]["speaker_name"], "bob");

@@ -16,6 +16,8 @@ extern "C" {
 #include "render/bvh.h"
 #include "render/draw.h"
 #include "render/motion.h"
+#include "render/motion_stream.h"
+#include "motion/convert.h"
 #include "render/video.h"
 #include "testing.h"
 
@@ -203,6 +205,70 @@ TEST(RenderMotion, JsonAndNpyRoundTrip) {
   std::ofstream(dir + "/trunc.json") << "{\"format\": ";
   EXPECT_THROW(load_motion(dir + "/trunc.json"), Error);
   EXPECT_THROW(load_motion(dir + "/missing.json"), Error);
+}
+
+// gestures.json / .npy / .bvh written a block at a time are byte for byte the whole motion's files, for
+// any split into blocks, with ha2g's BVH skeleton and retargeted onto a character; an unfinished or short
+// stream leaves nothing behind.
+TEST(RenderMotion, StreamedFilesEqualTheWholeMotionsFiles) {
+  const Skeleton& sk = ted_expressive();
+  const std::string dir = test::temp_dir("render_stream");
+  const int64_t T = 97;
+  const torch::Tensor n = wavy_normalized(T, sk);
+  for (BoneLengths lengths : {BoneLengths::published, BoneLengths::rigid}) {
+    Motion m = motion_from_normalized(n, sk, 15, lengths);
+    m.info["settings"] = {{"seed", 7}, {"name", "x"}};
+    m.info["audio"] = {{"seconds", 6.4}};
+    write_motion_json(dir + "/whole.json", m);
+    write_motion_npy(dir + "/whole.npy", m);
+    write_bvh(dir + "/whole.bvh", m);
+    write_bvh(dir + "/character.bvh", motion_from_normalized(n.narrow(0, 0, 2), sk));
+    const motion::BvhRetargeter character(dir + "/character.bvh", "");
+    character.write(dir + "/whole_retargeted.bvh", m.keypoints, sk, 15);
+    for (const std::vector<int64_t>& split : {std::vector<int64_t>{T}, {30, 30, 30, 7}, {1, 50, 46}}) {
+      for (bool retarget : {false, true}) {
+        MotionStreamFiles f;
+        f.json = dir + "/s.json";
+        f.npy = dir + "/s.npy";
+        f.bvh = dir + "/s.bvh";
+        if (retarget) f.bvh_character = &character;
+        MotionFileStream st(f, sk, 15, lengths);
+        int64_t at = 0;
+        for (int64_t k : split) {
+          st.append(n.narrow(0, at, k), T);
+          at += k;
+        }
+        EXPECT_EQ(st.frames_written(), T);
+        const auto paths = st.finish(m.info);
+        ASSERT_EQ(paths.size(), 3u);
+        SCOPED_TRACE("split of " + std::to_string(split.size()) + (retarget ? ", retargeted" : ""));
+        EXPECT_EQ(read_file(dir + "/s.json"), read_file(dir + "/whole.json"));
+        EXPECT_EQ(read_file(dir + "/s.npy"), read_file(dir + "/whole.npy"));
+        EXPECT_EQ(read_file(dir + "/s.bvh"), read_file(dir + (retarget ? "/whole_retargeted.bvh" : "/whole.bvh")));
+      }
+    }
+  }
+  // Unfinished (an error mid-way), or finished short: no output and no temporary left.
+  const std::string d2 = test::temp_dir("render_stream_fail");
+  {
+    MotionStreamFiles f;
+    f.json = d2 + "/g.json";
+    f.npy = d2 + "/g.npy";
+    MotionFileStream st(f, sk, 15, BoneLengths::published);
+    st.append(n.narrow(0, 0, 10), T);
+    EXPECT_THROW(st.append(n.narrow(0, 0, 10), T + 1), Error);  // the length changed
+    EXPECT_THROW(st.finish({}), Error);                          // 10 of 97 frames
+  }
+  {
+    MotionStreamFiles f;
+    f.bvh = d2 + "/g.bvh";
+    MotionFileStream st(f, sk, 15, BoneLengths::published);
+    EXPECT_THROW(st.append(n, T - 1), Error);  // more frames than announced
+  }
+  EXPECT_TRUE(std::filesystem::is_empty(d2));
+  MotionStreamFiles bad;
+  bad.json = d2 + "/missing/g.json";
+  EXPECT_THROW(MotionFileStream(bad, sk, 15, BoneLengths::published), Error);
 }
 
 TEST(RenderBvh, ParsesBackWithFrameCountAndFkReproducesKeypoints) {

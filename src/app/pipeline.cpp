@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "common/atomic_file.h"
@@ -20,6 +21,7 @@
 #include "media/video_input.h"
 #include "motion/convert.h"
 #include "render/bvh.h"
+#include "render/motion_stream.h"
 #include "render/video.h"
 #include "skeleton/skeleton.h"
 
@@ -84,7 +86,7 @@ void summarize(PipelineReport& rep, std::chrono::steady_clock::time_point t0) {
   rep.total_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   char buf[256];
   std::snprintf(buf, sizeof buf, "%.1f s of speech -> %lld frames in %.2f s (%.1fx real time; %.2f s with outputs)",
-                r.audio_seconds, (long long)r.normalized.size(0), r.compute_seconds,
+                r.audio_seconds, (long long)r.n_frames, r.compute_seconds,
                 r.audio_seconds / std::max(r.compute_seconds, 1e-9), rep.total_seconds);
   rep.summary = buf;
 }
@@ -181,13 +183,44 @@ PipelineReport run_pipeline_on(const PipelineModel& pm, const PipelineSpeech& sp
   for (const auto& q : opt.quirk_overrides) apply_config_override(cfg, "quirks." + q, "--quirk");
   const Skeleton& sk = config_skeleton(cfg);
 
+  // gestures.json / .npy / .bvh are written as the frames come (MotionFileStream); gestures.mp4 needs the
+  // keypoints of every frame for its framing, so they are collected when it is asked for. Nothing else of
+  // the output is kept (unless opt.keep_result), so memory does not grow with the length of the input.
+  const auto out_path = [&](const char* f) {
+    return has_format(opt.formats, f) ? (std::filesystem::path(opt.out_dir) / (std::string("gestures.") + f)).string()
+                                      : std::string();
+  };
+  std::optional<motion::BvhRetargeter> character;
+  if (!opt.bvh_skeleton.empty() && has_format(opt.formats, "bvh")) character.emplace(opt.bvh_skeleton, opt.bvh_map);
+  MotionStreamFiles files;
+  files.json = out_path("json");
+  files.npy = out_path("npy");
+  files.bvh = out_path("bvh");
+  files.bvh_character = character ? &*character : nullptr;
+  const double fps = double(cfg.motion_resampling_framerate);
+  std::optional<MotionFileStream> stream;
+  if (!files.json.empty() || !files.npy.empty() || !files.bvh.empty())
+    stream.emplace(files, sk, fps, opt.bone_lengths);
+  const bool video = has_format(opt.formats, "mp4");
+  torch::Tensor video_keypoints;  // (T, J, 3) for gestures.mp4
+  const auto write_frames = [&](const FrameBlock& b) {
+    if (stream) stream->append(b.normalized, b.total_frames);
+    if (video) {
+      if (!video_keypoints.defined()) video_keypoints = torch::empty({b.total_frames, sk.n_joints, 3});
+      video_keypoints.narrow(0, b.first, b.normalized.size(0))
+          .copy_(motion_from_normalized(b.normalized, sk, fps, opt.bone_lengths).keypoints);
+    }
+    if (on_frames) on_frames(b);
+  };
+
   GenerateOptions g;
   g.quirks = cfg.quirks;
   g.speaker = resolve_speaker(opt.speaker, info, std::max<int64_t>(cfg.n_speakers, 1));
   g.seed = opt.seed;
   g.trim_to_audio = opt.trim_to_audio;
   g.progress = opt.progress;
-  g.on_frames = on_frames;
+  g.on_frames = write_frames;
+  g.keep_output = opt.keep_result;
   if (!opt.seed_poses_path.empty()) g.seed_poses = load_seed_poses(opt.seed_poses_path, sk, cfg.n_pre_poses);
   g.words = words;
   g.word_index = make_word_index(info.words);
@@ -219,7 +252,9 @@ PipelineReport run_pipeline_on(const PipelineModel& pm, const PipelineSpeech& sp
     }
   }
 
-  Motion m = motion_from_normalized(r.normalized, sk, double(cfg.motion_resampling_framerate), opt.bone_lengths);
+  Motion m;  // what gestures.json's metadata says, and for gestures.mp4 the keypoints
+  m.skeleton = &sk;
+  m.fps = fps;
   nlohmann::json quirks = nlohmann::json::object();
   {
     nlohmann::json cj = config_to_json(cfg);
@@ -246,16 +281,16 @@ PipelineReport run_pipeline_on(const PipelineModel& pm, const PipelineSpeech& sp
   m.info["audio"] = audio_info;
   m.info["audio"]["seconds"] = duration;
 
-  for (const char* f : {"json", "npy", "bvh", "mp4"}) {
-    if (!has_format(opt.formats, f)) continue;
+  if (stream) rep.written = stream->finish(m.info);
+  if (video) {
+    m.keypoints = video_keypoints;
     if (samples) {
-      rep.written.push_back(write_pipeline_output(f, opt.out_dir, m, *samples, opt));
+      rep.written.push_back(write_pipeline_output("mp4", opt.out_dir, m, *samples, opt));
     } else {
-      // The soundtrack: the source decoded again (only the video reads it).
-      std::shared_ptr<AudioReader> reader;
-      if (std::string(f) == "mp4") reader = media::open_audio_input(*speech.input);
+      // The soundtrack: the source decoded again.
+      std::shared_ptr<AudioReader> reader = media::open_audio_input(*speech.input);
       rep.written.push_back(write_pipeline_output(
-          f, opt.out_dir, m, AudioSource([reader](float* d, int64_t n) { return reader->read(d, n); }), opt));
+          "mp4", opt.out_dir, m, AudioSource([reader](float* d, int64_t n) { return reader->read(d, n); }), opt));
     }
   }
   summarize(rep, t0);

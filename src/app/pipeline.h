@@ -34,20 +34,24 @@ struct PipelineOptions {
   nlohmann::json words_info;       // where the words came from (app/words.h ResolvedWords::info()): settings.words
   std::string bvh_skeleton;        // gestures.bvh retargeted onto this character's BVH hierarchy ("" = ha2g's skeleton)
   std::string bvh_map;             // its joint map: preset or YAML file ("" = detected)
+  // Keep the whole output in PipelineReport::result.normalized. Off, the frames go only into the files
+  // (written as they are generated) and on_frames, so memory does not grow with the input's length.
+  bool keep_result = false;
 };
 
 // "json,npy" → {"json", "npy"}; Error on an unknown format or an empty list.
 std::vector<std::string> parse_formats(const std::string& list);
 
 struct PipelineReport {
-  GenerateResult result;
+  GenerateResult result;             // .normalized only with PipelineOptions::keep_result
   std::vector<std::string> written;  // paths, in order
   double total_seconds = 0;
   std::string summary;               // "12.0 s of speech → 180 frames in 0.9 s (13.3× real time)"
   std::vector<std::string> warnings; // also printed on stderr
 };
 
-// Loads the model, generates from 16 kHz mono samples (with optional words), writes the outputs.
+// Loads the model, generates from 16 kHz mono samples (with optional words), writes the outputs (json, npy
+// and bvh as the frames are generated: MotionFileStream).
 // `audio_info` is stored in gestures.json ("audio" block). Checks the output folder is writable before
 // any work. Error (one line) on any problem.
 PipelineReport run_pipeline(const std::vector<float>& samples_16k, const std::vector<Word>& words,

@@ -11,6 +11,7 @@
 #include <functional>
 #include <limits>
 
+#include "common/atomic_file.h"
 #include "common/error.h"
 
 namespace ha2g {
@@ -216,37 +217,32 @@ torch::Tensor mel_power(const float* x, int64_t n, const MelOptions& o) {
 }
 
 namespace {
-// power_to_db's float32 arithmetic in place over the pieces of one spectrogram (contiguous float spans):
-// the maximum and the reference over all of them, then the dB and its floor.
-using Span = std::pair<float*, int64_t>;
-void power_to_db_in_place(const std::vector<Span>& spans, double ref, double amin, double top_db) {
-  const float amin32 = float(amin);
-  float smax = -std::numeric_limits<float>::infinity();
-  for (const auto& [s, N] : spans)
-    for (int64_t i = 0; i < N; ++i) smax = std::max(smax, s[i]);
-  const double ref_value = ref < 0 ? double(smax) : ref;
-  const float r32 = float(10.0 * std::log10(std::max(amin, ref_value)));
-  float lmax = -std::numeric_limits<float>::infinity();
-  for (const auto& [s, N] : spans)
-    for (int64_t i = 0; i < N; ++i) {
-      float a = std::max(amin32, s[i]);
-      float l1 = 10.0f * log10_f32(a);
-      s[i] = l1 - r32;
-      lmax = std::max(lmax, s[i]);
-    }
-  if (top_db >= 0) {
-    const float floor = float(double(lmax) - top_db);
-    for (const auto& [s, N] : spans)
-      for (int64_t i = 0; i < N; ++i) s[i] = std::max(s[i], floor);
-  }
-}
+// power_to_db's float32 arithmetic, in the three steps LogMelSpool also takes apart: each element's log
+// power, the reference's dB (from `ref`, or the input's maximum power), and the floor from the dB maximum.
+inline float log_power_db(float s, float amin32) { return 10.0f * log10_f32(std::max(amin32, s)); }
+inline float reference_db(double ref_value, double amin) { return float(10.0 * std::log10(std::max(amin, ref_value))); }
+inline float db_floor(float db_max, double top_db) { return float(double(db_max) - top_db); }
 }  // namespace
 
 torch::Tensor power_to_db(const torch::Tensor& S0, double ref, double amin, double top_db) {
   require(amin > 0, "power_to_db", "amin must be positive");
   torch::Tensor out = S0.to(torch::kFloat32).contiguous().clone();
   require(out.numel() > 0, "power_to_db", "empty spectrogram");
-  power_to_db_in_place({{out.data_ptr<float>(), out.numel()}}, ref, amin, top_db);
+  float* s = out.data_ptr<float>();
+  const int64_t N = out.numel();
+  const float amin32 = float(amin);
+  float smax = -std::numeric_limits<float>::infinity();
+  for (int64_t i = 0; i < N; ++i) smax = std::max(smax, s[i]);
+  const float r32 = reference_db(ref < 0 ? double(smax) : ref, amin);
+  float lmax = -std::numeric_limits<float>::infinity();
+  for (int64_t i = 0; i < N; ++i) {
+    s[i] = log_power_db(s[i], amin32) - r32;
+    lmax = std::max(lmax, s[i]);
+  }
+  if (top_db >= 0) {
+    const float floor = db_floor(lmax, top_db);
+    for (int64_t i = 0; i < N; ++i) s[i] = std::max(s[i], floor);
+  }
   return out;
 }
 
@@ -367,16 +363,19 @@ std::vector<double> onset_times(const float* x, int64_t n, const OnsetOptions& o
   return frames_to_time(onset_frames(x, n, o), o.sample_rate, o.hop_length);
 }
 
-torch::Tensor log_mel_db_blockwise(const float* x, int64_t n, const MelOptions& o, int64_t block_frames) {
-  require(x != nullptr && n > 0, "audio", "no samples");
-  int64_t pos = 0;
-  const SampleSource from_memory = [&](float* dst, int64_t max) {
-    const int64_t k = std::min(max, n - pos);
-    std::copy(x + pos, x + pos + k, dst);
-    pos += k;
+SampleSource samples_from_memory(const float* x, int64_t n) {
+  auto pos = std::make_shared<int64_t>(0);
+  return [x, n, pos](float* dst, int64_t max) -> int64_t {
+    const int64_t k = std::max<int64_t>(0, std::min(max, n - *pos));
+    std::copy(x + *pos, x + *pos + k, dst);
+    *pos += k;
     return k;
   };
-  return log_mel_db_stream(from_memory, o, nullptr, block_frames).to(torch::kFloat32);
+}
+
+torch::Tensor log_mel_db_blockwise(const float* x, int64_t n, const MelOptions& o, int64_t block_frames) {
+  require(x != nullptr && n > 0, "audio", "no samples");
+  return log_mel_db_stream(samples_from_memory(x, n), o, nullptr, block_frames).to(torch::kFloat32);
 }
 
 namespace {
@@ -393,10 +392,60 @@ torch::Tensor mapped_empty(std::vector<int64_t> shape) {
 }
 }  // namespace
 
-torch::Tensor log_mel_db_stream(const SampleSource& read, const MelOptions& o, int64_t* n_samples,
-                                int64_t block_frames) {
+// The spool's log power, frame-major: (F, n_mels) float32 blocks in memory, or one scratch file.
+struct LogMelSpool::Store {
+  std::unique_ptr<ScratchFile> file;
+  std::vector<torch::Tensor> parts;  // memory: (F, n_mels) each
+  std::vector<int64_t> part_start;   // first frame of each part
+  int64_t n_mels = 0;
+  void append(const float* p, int64_t frames, int64_t at) {
+    if (file) {
+      file->append(p, size_t(frames * n_mels) * sizeof(float));
+      return;
+    }
+    parts.push_back(mapped_empty({frames, n_mels}));
+    std::copy(p, p + frames * n_mels, parts.back().data_ptr<float>());
+    part_start.push_back(at);
+  }
+};
+
+LogMelSpool::LogMelSpool(const SampleSource& read, const MelOptions& o, int64_t block_frames, Storage where)
+    : store_(std::make_unique<Store>()) {
   require(bool(read), "audio", "no sample source");
   require(block_frames >= 1, "log_mel_db_stream", "block_frames must be ≥ 1");
+  require(o.amin > 0, "power_to_db", "amin must be positive");
+  n_mels_ = o.n_mels;
+  half_ = o.float16_output;
+  store_->n_mels = n_mels_;
+  if (where == Storage::kScratchFile) {
+    try {
+      store_->file = std::make_unique<ScratchFile>();
+    } catch (const Error&) {
+      store_->file.reset();  // no usable temp folder: keep it in memory
+    }
+  }
+  const float amin32 = float(o.amin);
+  float smax = -std::numeric_limits<float>::infinity();
+  float l1max = -std::numeric_limits<float>::infinity(), l1min = std::numeric_limits<float>::infinity();
+  std::vector<float> fm;  // one block, frame-major
+  // power_to_db's per-element first step (the log power); the input-wide reference comes at read time.
+  auto add_block = [&](const torch::Tensor& power, int64_t col0, int64_t frames) {
+    const torch::Tensor p = power.narrow(1, col0, frames).contiguous();  // (n_mels, frames)
+    const float* src = p.data_ptr<float>();
+    fm.resize(size_t(frames * n_mels_));
+    for (int64_t m = 0; m < n_mels_; ++m)
+      for (int64_t t = 0; t < frames; ++t) {
+        const float s = src[m * frames + t];
+        smax = std::max(smax, s);
+        const float l1 = log_power_db(s, amin32);
+        l1max = std::max(l1max, l1);
+        l1min = std::min(l1min, l1);
+        fm[size_t(t * n_mels_ + m)] = l1;
+      }
+    store_->append(fm.data(), frames, n_frames_);
+    n_frames_ += frames;
+  };
+
   const int64_t hop = o.hop_length;
   // The samples not yet consumed: buf[i] is sample buf0 + i. `total` counts everything read so far.
   std::vector<float> buf;
@@ -418,57 +467,99 @@ torch::Tensor log_mel_db_stream(const SampleSource& read, const MelOptions& o, i
     // Other geometries do not split into blocks this way: the whole signal in one call.
     fill(std::numeric_limits<int64_t>::max());
     require(total > 0, "audio", "no samples");
-    if (n_samples) *n_samples = total;
-    torch::Tensor db = log_mel_db(buf.data(), total, o);
-    return o.float16_output ? db.to(torch::kHalf) : db;
+    const torch::Tensor power = mel_power(buf.data(), total, o);
+    add_block(power, 0, power.size(1));
+  } else {
+    // Frame f is centred at f·hop with a window of n_fft = 2·hop samples, so frames [f0, f1) need samples
+    // [(f0 − 1)·hop, f1·hop): a segment with that extent, centred with padding as usual, reproduces them as
+    // its local frames 1..(f1 − f0). At the ends of the input the segment's own padding IS the global
+    // padding, so the first block starts at sample 0 (local frame k = global k) and the last one ends at n;
+    // a tiny last block (< 4 frames) would be too short for reflect padding and is folded into the one
+    // before. So block [f0, f0 + block_frames) is not the last exactly when the input has at least
+    // (f0 + block_frames + 3)·hop samples (T = 1 + n/hop ≥ f0 + block_frames + 4): reading that far ahead
+    // decides it without knowing the length.
+    for (int64_t f0 = 0;;) {
+      fill((f0 + block_frames + 3) * hop);
+      const bool last = total < (f0 + block_frames + 3) * hop;
+      if (last) require(total > 0, "audio", "no samples");
+      const int64_t T = 1 + total / hop;  // final when `last`
+      const int64_t f1 = last ? T : f0 + block_frames;
+      const int64_t s0 = f0 == 0 ? 0 : (f0 - 1) * hop;
+      const int64_t s1 = last ? total : f1 * hop;
+      add_block(mel_power(buf.data() + (s0 - buf0), s1 - s0, o), f0 == 0 ? 0 : 1, f1 - f0);
+      if (last) break;
+      // The next block starts at sample f1·hop − hop: drop what comes before it.
+      const int64_t keep_from = (f1 - 1) * hop;
+      buf.erase(buf.begin(), buf.begin() + (keep_from - buf0));
+      buf0 = keep_from;
+      f0 = f1;
+    }
   }
-  // Frame f is centred at f·hop with a window of n_fft = 2·hop samples, so frames [f0, f1) need samples
-  // [(f0 − 1)·hop, f1·hop): a segment with that extent, centred with padding as usual, reproduces them as
-  // its local frames 1..(f1 − f0). At the ends of the input the segment's own padding IS the global
-  // padding, so the first block starts at sample 0 (local frame k = global k) and the last one ends at n;
-  // a tiny last block (< 4 frames) would be too short for reflect padding and is folded into the one
-  // before. So block [f0, f0 + block_frames) is not the last exactly when the input has at least
-  // (f0 + block_frames + 3)·hop samples (T = 1 + n/hop ≥ f0 + block_frames + 4): reading that far ahead
-  // decides it without knowing the length.
-  std::vector<torch::Tensor> parts;  // (n_mels, frames) power, contiguous
-  for (int64_t f0 = 0;;) {
-    fill((f0 + block_frames + 3) * hop);
-    const bool last = total < (f0 + block_frames + 3) * hop;
-    if (last) require(total > 0, "audio", "no samples");
-    const int64_t T = 1 + total / hop;  // final when `last`
-    const int64_t f1 = last ? T : f0 + block_frames;
-    const int64_t s0 = f0 == 0 ? 0 : (f0 - 1) * hop;
-    const int64_t s1 = last ? total : f1 * hop;
-    torch::Tensor part = mel_power(buf.data() + (s0 - buf0), s1 - s0, o);
-    parts.push_back(mapped_empty({o.n_mels, f1 - f0}));
-    parts.back().copy_(part.narrow(1, f0 == 0 ? 0 : 1, f1 - f0));
-    if (last) break;
-    // The next block starts at sample f1·hop − hop: drop what comes before it.
-    const int64_t keep_from = (f1 - 1) * hop;
-    buf.erase(buf.begin(), buf.begin() + (keep_from - buf0));
-    buf0 = keep_from;
-    f0 = f1;
+  n_samples_ = total;
+  // power_to_db(ref = max): the reference from the maximum power, then dB = l1 − ref; the dB maximum is
+  // (l1max − ref) (float subtraction is monotone), so the floor is known before any frame is converted.
+  ref_db_ = reference_db(double(smax), o.amin);
+  has_floor_ = o.top_db >= 0;
+  if (has_floor_) floor_ = db_floor(l1max - ref_db_, o.top_db);
+  min_l1_ = l1min;
+}
+
+LogMelSpool::~LogMelSpool() = default;
+
+bool LogMelSpool::on_disk() const { return bool(store_->file); }
+
+float LogMelSpool::finish_value(float l1) const {
+  float v = l1 - ref_db_;
+  if (has_floor_) v = std::max(v, floor_);
+  return half_ ? round_to_half(v) : v;
+}
+
+float LogMelSpool::min_value() const { return finish_value(min_l1_); }
+
+void LogMelSpool::read_log_power(int64_t f0, int64_t n, float* dst) const {
+  require(f0 >= 0 && n >= 0 && f0 + n <= n_frames_, "spectrogram",
+          "frames [" + std::to_string(f0) + ", " + std::to_string(f0 + n) + ") out of range (" +
+              std::to_string(n_frames_) + " frames)");
+  if (store_->file) {
+    store_->file->read_at(uint64_t(f0 * n_mels_) * sizeof(float), dst, size_t(n * n_mels_) * sizeof(float));
+    return;
   }
-  if (n_samples) *n_samples = total;
-  std::vector<float>().swap(buf);
-  // power_to_db(ref = max) over all parts, in place; then one tensor (half: round to nearest, as .to(kHalf)).
-  require(o.amin > 0, "power_to_db", "amin must be positive");
-  std::vector<Span> spans;
-  int64_t T = 0;
-  for (auto& p : parts) {
-    spans.push_back({p.data_ptr<float>(), p.numel()});
-    T += p.size(1);
+  const auto& starts = store_->part_start;
+  size_t k = size_t(std::upper_bound(starts.begin(), starts.end(), f0) - starts.begin()) - 1;
+  for (int64_t f = f0; f < f0 + n; ++k) {
+    const torch::Tensor& part = store_->parts[k];
+    const int64_t off = f - starts[k], take = std::min(part.size(0) - off, f0 + n - f);
+    const float* src = part.data_ptr<float>() + off * n_mels_;
+    std::copy(src, src + take * n_mels_, dst + (f - f0) * n_mels_);
+    f += take;
   }
-  power_to_db_in_place(spans, -1.0, o.amin, o.top_db);
-  torch::Tensor out = torch::empty({o.n_mels, T}, o.float16_output ? torch::kHalf : torch::kFloat32);
-  int64_t t0 = 0;
-  for (auto& p : parts) {
-    const int64_t F = p.size(1);
-    out.narrow(1, t0, F).copy_(p);
-    t0 += F;
-    p = torch::Tensor();  // free as we go
+}
+
+torch::Tensor LogMelSpool::frames(int64_t f0, int64_t n) const {
+  std::vector<float> fm(size_t(n * n_mels_));
+  read_log_power(f0, n, fm.data());
+  torch::Tensor out = torch::empty({n_mels_, n}, torch::kFloat32);
+  float* d = out.data_ptr<float>();
+  for (int64_t t = 0; t < n; ++t)
+    for (int64_t m = 0; m < n_mels_; ++m) d[m * n + t] = finish_value(fm[size_t(t * n_mels_ + m)]);
+  return out;
+}
+
+torch::Tensor LogMelSpool::all() const {
+  torch::Tensor out = torch::empty({n_mels_, n_frames_}, half_ ? torch::kHalf : torch::kFloat32);
+  const int64_t kBlock = 2048;
+  for (int64_t f0 = 0; f0 < n_frames_; f0 += kBlock) {
+    const int64_t n = std::min(kBlock, n_frames_ - f0);
+    out.narrow(1, f0, n).copy_(frames(f0, n));  // values already rounded: the half copy is exact
   }
   return out;
+}
+
+torch::Tensor log_mel_db_stream(const SampleSource& read, const MelOptions& o, int64_t* n_samples,
+                                int64_t block_frames) {
+  const LogMelSpool spool(read, o, block_frames, LogMelSpool::Storage::kMemory);
+  if (n_samples) *n_samples = spool.n_samples();
+  return spool.all();
 }
 
 int64_t spectrogram_length_from_motion_length(int64_t n_frames, double fps, const MelOptions& o) {

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <vector>
 
 namespace ha2g {
@@ -74,13 +75,50 @@ torch::Tensor log_mel_db_blockwise(const float* x, int64_t n, const MelOptions& 
 // A source of mono samples at the features' rate: fills up to `max` samples of `dst`, returns how many;
 // 0 at the end (e.g. AudioReader::read).
 using SampleSource = std::function<int64_t(float* dst, int64_t max)>;
+// The n samples at x as a SampleSource (x must outlive it).
+SampleSource samples_from_memory(const float* x, int64_t n);
 // log_mel_db_blockwise() of everything `read` delivers, bit for bit, holding one block of samples at a
-// time instead of the whole signal: the power of every frame is kept (float32) until the input's
-// maximum is known, then turned into dB in place. With o.float16_output the result is kHalf (the same
-// values in half the memory: 29 MB per hour at the defaults); otherwise float32. *n_samples (optional)
+// time instead of the whole signal (LogMelSpool in memory, then all()). With o.float16_output the result
+// is kHalf (the same values in half the memory: 29 MB per hour at the defaults); otherwise float32. *n_samples (optional)
 // receives how many samples were read. Error when the source delivers nothing.
 torch::Tensor log_mel_db_stream(const SampleSource& read, const MelOptions& o, int64_t* n_samples = nullptr,
                                 int64_t block_frames = 2048);
+
+// log_mel_db_stream's spectrogram without holding it: one pass over `read` computes every frame's log power
+// (float32) into a spool — a ScratchFile (common/atomic_file.h) by default, memory with Storage::kMemory
+// or when no scratch file can be made — and the input-wide parts of power_to_db (the reference = the
+// input's maximum, the floor max − top_db) and the float16 rounding are applied when frames are read
+// back. frames()/all() are bit for bit log_mel_db_stream's values. An hour at the defaults spools 57 MB
+// to disk and keeps ~nothing in memory, so generation from a stream stays bounded by the chunk.
+class LogMelSpool {
+ public:
+  enum class Storage { kScratchFile, kMemory };
+  LogMelSpool(const SampleSource& read, const MelOptions& o, int64_t block_frames = 2048,
+              Storage where = Storage::kScratchFile);
+  ~LogMelSpool();
+  LogMelSpool(const LogMelSpool&) = delete;
+  LogMelSpool& operator=(const LogMelSpool&) = delete;
+
+  int64_t n_samples() const { return n_samples_; }
+  int64_t n_frames() const { return n_frames_; }
+  int64_t n_mels() const { return n_mels_; }
+  bool on_disk() const;
+  // Frames [f0, f0 + n): (n_mels, n) float32, the final values (float16-rounded with o.float16_output).
+  torch::Tensor frames(int64_t f0, int64_t n) const;
+  // The smallest value of the whole spectrogram (the floor: what silence maps to).
+  float min_value() const;
+  // The whole spectrogram as log_mel_db_stream returns it: kHalf with o.float16_output, else kFloat32.
+  torch::Tensor all() const;
+
+ private:
+  struct Store;
+  float finish_value(float l1) const;
+  void read_log_power(int64_t f0, int64_t n, float* dst) const;  // frame-major (n, n_mels)
+  std::unique_ptr<Store> store_;
+  int64_t n_samples_ = 0, n_frames_ = 0, n_mels_ = 0;
+  bool half_ = false, has_floor_ = false;
+  float ref_db_ = 0, floor_ = 0, min_l1_ = 0;
+};
 
 // Spectrogram frames the published code expects for n motion frames at `fps`:
 // round((n/fps·sample_rate − n_fft)/hop + 1) with Python's round half to even (34 → 70, 42 → 86).

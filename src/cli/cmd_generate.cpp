@@ -134,7 +134,7 @@ Command generate_cmd(
         wr.asr = *asr_mode == "on";
         wr.asr_options = asr_options_from(*asr_args, a->threads);
         wr.progress = !a->quiet;
-        if (*render == "skeleton" && (!words->empty() || (transcript->empty() && !wr.asr))) {
+        if (!words->empty() || (transcript->empty() && !wr.asr)) {
           // Nothing needs the whole signal (no recognition or alignment): stream the file, so memory does
           // not grow with its length (run_pipeline_streamed).
           media::open_audio_input(input);  // a file that cannot be read fails here, before the model loads

@@ -25,6 +25,9 @@ namespace {
 // 1.36–1.49 s and 505 MB peak RSS, 2: 1.43–1.52 s and 425 MB, 1: 1.44–1.55 s and 420 MB.
 constexpr int64_t kChunkBatch = 8;
 constexpr int64_t kAudioBatch = 2;
+// Spectrogram frames per block of the log-mel pass: each block's STFT temporaries (~40 MB at 2048 frames)
+// stay small beside the model.
+constexpr int64_t kSpoolBlock = 512;
 
 torch::Tensor row(const torch::Tensor& t, int64_t i) { return t.defined() ? t.narrow(0, i, 1) : t; }
 
@@ -129,7 +132,11 @@ torch::Tensor run_chunk_loop(const ChunkPlan& plan, const ChunkLoop& loop, int64
     require(torch::isfinite(seed).all().item<bool>(), "seed poses", "contain NaN or Inf");
   }
 
-  torch::Tensor result = torch::zeros({plan.total_frames, P}, torch::kFloat32);
+  // The whole output, or (opt.keep_output off) a window of the current chunk's frames: frames before
+  // base = i·(n_poses − n_pre) are final and already handed to opt.on_frames by then.
+  const bool keep = opt.keep_output || bool(loop.after_chunk);
+  require(keep || bool(opt.on_frames), "chunk loop", "keep_output off needs on_frames");
+  torch::Tensor result = torch::zeros({keep ? plan.total_frames : n_poses, P}, torch::kFloat32);
   {
     torch::InferenceMode guard;
     Progress bar("generate", plan.n_chunks, opt.progress);
@@ -143,15 +150,18 @@ torch::Tensor run_chunk_loop(const ChunkPlan& plan, const ChunkLoop& loop, int64
       // Seeds of the next chunk: the last n_pre raw frames of this one (before any blending).
       seed = o.slice(0, n_poses - n_pre, n_poses).unsqueeze(0).clone();
       const int64_t base = i * (n_poses - n_pre);
+      const int64_t at = keep ? base : 0;  // where frame `base` is in `result`
       if (i > 0) {
+        // The window's last n_pre frames (the previous chunk's tail) move to its front.
+        if (!keep) result.narrow(0, 0, n_pre).copy_(result.narrow(0, n_poses - n_pre, n_pre).clone());
         // The published cross-fade in float32: prev·(n−j)/(n+1) + next·(j+1)/(n+1).
         for (int64_t j = 0; j < n_pre; ++j) {
-          torch::Tensor prev = result[base + j];
+          torch::Tensor prev = result[at + j];
           torch::Tensor next = o[j];
-          result[base + j].copy_(prev.mul(double(n_pre - j)).div(double(n_pre + 1)) +
-                                 next.mul(double(j + 1)).div(double(n_pre + 1)));
+          result[at + j].copy_(prev.mul(double(n_pre - j)).div(double(n_pre + 1)) +
+                               next.mul(double(j + 1)).div(double(n_pre + 1)));
         }
-        result.narrow(0, base + n_pre, n_poses - n_pre).copy_(o.narrow(0, n_pre, n_poses - n_pre));
+        result.narrow(0, at + n_pre, n_poses - n_pre).copy_(o.narrow(0, n_pre, n_poses - n_pre));
       } else {
         result.narrow(0, 0, n_poses).copy_(o);
       }
@@ -165,7 +175,7 @@ torch::Tensor run_chunk_loop(const ChunkPlan& plan, const ChunkLoop& loop, int64
           b.first = emitted;
           {
             torch::InferenceMode off(false);  // a normal tensor: the receiver may keep and modify it
-            b.normalized = result.narrow(0, emitted, end - emitted).clone();
+            b.normalized = result.narrow(0, emitted - base + at, end - emitted).clone();
           }
           b.chunk = i;
           b.n_chunks = plan.n_chunks;
@@ -179,19 +189,38 @@ torch::Tensor run_chunk_loop(const ChunkPlan& plan, const ChunkLoop& loop, int64
     }
     bar.finish();
   }  // InferenceMode
+  if (!keep) return torch::Tensor();
   return opt.trim_to_audio ? result.narrow(0, 0, plan.audio_frames).clone() : result;
 }
 
-GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& spec, int64_t n_samples,
-                                         int sample_rate, const GenerateOptions& opt,
-                                         const std::function<void(const ChunkTrace&)>& trace) {
+namespace {
+// The spectrogram as the chunk loop reads it: its length, its floor (what pads a slice past the end) and
+// its frames [f0, f0 + n) as (n_mels, n) float32 or float16 — a tensor in memory or a LogMelSpool.
+struct SpecFrames {
+  int64_t n_frames = 0;
+  int64_t n_mels = 0;
+  float silence = 0;
+  std::function<torch::Tensor(int64_t f0, int64_t n)> read;
+};
+
+SpecFrames spec_frames_of(const LogMelSpool& spool) {
+  SpecFrames f;
+  f.n_frames = spool.n_frames();
+  f.n_mels = spool.n_mels();
+  f.silence = spool.min_value();
+  f.read = [&spool](int64_t f0, int64_t n) { return spool.frames(f0, n); };
+  return f;
+}
+
+GenerateResult generate_from_frames(HA2GModel& model, const SpecFrames& spec, int64_t n_samples, int sample_rate,
+                                    const GenerateOptions& opt, const std::function<void(const ChunkTrace&)>& trace) {
   const auto t_begin = std::chrono::steady_clock::now();
   const ModelConfig& cfg = model->config();
   const int L = model->n_levels();
   const int64_t n_poses = cfg.n_poses;
-  require(spec.defined() && spec.dim() == 2 && spec.size(0) == cfg.n_mels && spec.size(1) > 0, "spectrogram",
-          "expected (" + std::to_string(cfg.n_mels) + ", T), got " +
-              (spec.defined() ? shape_str(spec.sizes().vec()) : std::string("nothing")));
+  require(spec.n_mels == cfg.n_mels && spec.n_frames > 0, "spectrogram",
+          "expected (" + std::to_string(cfg.n_mels) + ", T), got (" + std::to_string(spec.n_mels) + ", " +
+              std::to_string(spec.n_frames) + ")");
   require(!model->is_training(), "generate", "the model must be in eval mode");
   const torch::Device dev = model->parameters().empty() ? torch::Device(torch::kCPU) : model->parameters()[0].device();
 
@@ -213,11 +242,8 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
                 opt.eps.size(3) == cfg.z_size,
             "eps", "expected (n_chunks, levels, 1, z_size), got " + shape_str(opt.eps.sizes().vec()));
 
-  // Half-precision spectrograms (log_mel_db_stream) stay half: each group's slices are converted.
-  torch::Tensor spec_cpu =
-      spec.to(torch::kCPU, spec.scalar_type() == torch::kHalf ? torch::kHalf : torch::kFloat32).contiguous();
-  const int64_t T = spec_cpu.size(1), S = cfg.spec_frames;
-  const float silence = spec_cpu.min().item<float>();
+  const int64_t T = spec.n_frames, S = cfg.spec_frames;
+  const float silence = spec.silence;
   torch::Tensor vid = torch::full({1}, speaker, torch::kInt64).to(dev);
   WindowPolicy policy;
   policy.generator = &gen;
@@ -246,11 +272,18 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
       torch::Tensor slices = torch::full({G, cfg.n_mels, S}, silence, torch::kFloat32);
       std::vector<int64_t> slots_all;
       slots_all.reserve(size_t(G * n_poses));
+      // The group's spectrogram frames, read once.
+      int64_t lo = T, hi = 0;
+      for (int64_t c = g0; c < g1; ++c) {
+        const int64_t c0 = plan.spec_start[size_t(c)];
+        if (c0 < T) lo = std::min(lo, c0), hi = std::max(hi, std::min(T, c0 + S));
+      }
+      const torch::Tensor frames = hi > lo ? spec.read(lo, hi - lo) : torch::Tensor();
       for (int64_t c = g0; c < g1; ++c) {
         // 70-frame slice; past the end of the input it is padded with silence (the spectrogram's floor).
         const int64_t c0 = plan.spec_start[size_t(c)];
         const int64_t avail = std::clamp<int64_t>(T - c0, 0, S);
-        if (avail > 0) slices[c - g0].narrow(1, 0, avail).copy_(spec_cpu.narrow(1, c0, avail));
+        if (avail > 0) slices[c - g0].narrow(1, 0, avail).copy_(frames.narrow(1, c0 - lo, avail));
         std::vector<int64_t> slots(size_t(n_poses), 0);
         if (!opt.words.empty() && opt.word_index) slots = chunk_word_slots(opt.words, opt.word_index, c, geo);
         slots_all.insert(slots_all.end(), slots.begin(), slots.end());
@@ -291,8 +324,26 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
     return w.final_out()[0];  // (n_poses, P)
   };
   res.normalized = run_chunk_loop(plan, loop, speaker, opt);
+  res.n_frames = opt.trim_to_audio ? plan.audio_frames : plan.total_frames;
   res.compute_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_begin).count();
   return res;
+}
+}  // namespace
+
+GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& spec, int64_t n_samples,
+                                         int sample_rate, const GenerateOptions& opt,
+                                         const std::function<void(const ChunkTrace&)>& trace) {
+  require(spec.defined() && spec.dim() == 2 && spec.size(1) > 0, "spectrogram",
+          "expected (n_mels, T), got " + (spec.defined() ? shape_str(spec.sizes().vec()) : std::string("nothing")));
+  // Half-precision spectrograms stay half: each group's frames are converted.
+  const torch::Tensor spec_cpu =
+      spec.to(torch::kCPU, spec.scalar_type() == torch::kHalf ? torch::kHalf : torch::kFloat32).contiguous();
+  SpecFrames f;
+  f.n_mels = spec_cpu.size(0);
+  f.n_frames = spec_cpu.size(1);
+  f.silence = spec_cpu.min().item<float>();
+  f.read = [&spec_cpu](int64_t f0, int64_t n) { return spec_cpu.narrow(1, f0, n); };
+  return generate_from_frames(model, f, n_samples, sample_rate, opt, trace);
 }
 
 namespace {
@@ -305,9 +356,10 @@ void trim_to_input(GenerateResult& r, int64_t n_real, int rate, double fps, cons
                    std::chrono::steady_clock::time_point t_begin) {
   r.audio_seconds = double(n_real) / rate;
   if (opt.trim_to_audio) {
-    const int64_t frames = std::min(input_frames(n_real, rate, fps), r.normalized.size(0));
-    r.normalized = r.normalized.narrow(0, 0, frames).clone();
+    const int64_t frames = std::min(input_frames(n_real, rate, fps), r.n_frames);
+    if (r.normalized.defined()) r.normalized = r.normalized.narrow(0, 0, frames).clone();
     r.plan.audio_frames = frames;
+    r.n_frames = frames;
   }
   r.compute_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_begin).count();
 }
@@ -362,7 +414,8 @@ GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& s
   const ModelConfig& cfg = model->config();
   return generate_padded(cfg, samples_16k, opt, [&](const float* x, int64_t n, const GenerateOptions& o) {
     const MelOptions mo = model_mel_options(cfg);
-    return generate_from_spectrogram(model, log_mel_db_blockwise(x, n, mo), n, mo.sample_rate, o);
+    const LogMelSpool spool(samples_from_memory(x, n), mo, kSpoolBlock);
+    return generate_from_frames(model, spec_frames_of(spool), n, mo.sample_rate, o, {});
   });
 }
 
@@ -395,10 +448,9 @@ GenerateResult generate_from_stream(HA2GModel& model, const SampleSource& read, 
     }
     return read(dst, max);
   };
-  int64_t n = 0;
-  // 512-frame blocks: each block's STFT temporaries (~40 MB at 2048 frames) stay small beside the model.
-  const torch::Tensor spec = log_mel_db_stream(all, mo, &n, 512);
-  GenerateResult r = generate_from_spectrogram(model, spec, n, mo.sample_rate, opt);
+  const LogMelSpool spool(all, mo, kSpoolBlock);
+  const int64_t n = spool.n_samples();
+  GenerateResult r = generate_from_frames(model, spec_frames_of(spool), n, mo.sample_rate, opt, {});
   trim_to_input(r, n, mo.sample_rate, double(cfg.motion_resampling_framerate), opt, t_begin);
   return r;
 }

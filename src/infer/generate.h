@@ -83,6 +83,9 @@ struct GenerateOptions {
   torch::Tensor eps;
   bool progress = false;
   FrameCallback on_frames;        // optional: final frames per chunk as they are generated (FrameBlock)
+  // false: the whole output is not kept (GenerateResult::normalized stays undefined; needs on_frames, which
+  // then is the only way the frames come out), so memory does not grow with the length of the input.
+  bool keep_output = true;
 };
 
 // Per-chunk view for parity checks and debugging.
@@ -93,7 +96,8 @@ struct ChunkTrace {
 };
 
 struct GenerateResult {
-  torch::Tensor normalized;  // (T, pose_dim) normalized dir vecs on the CPU
+  torch::Tensor normalized;  // (T, pose_dim) normalized dir vecs on the CPU; undefined without keep_output
+  int64_t n_frames = 0;      // T
   int64_t speaker = 0;       // the speaker id used
   ChunkPlan plan;
   double audio_seconds = 0, compute_seconds = 0;
@@ -107,13 +111,13 @@ GenerateResult generate_from_spectrogram(HA2GModel& model, const torch::Tensor& 
                                          const std::function<void(const ChunkTrace&)>& trace = {});
 
 // From mono 16 kHz samples: pads input shorter than one chunk with silence, computes the spectrogram
-// (float32 audio, as published inference) and generates.
+// (float32 audio, as published inference; spooled to a scratch file, LogMelSpool) and generates.
 GenerateResult generate_from_audio(HA2GModel& model, const std::vector<float>& samples_16k,
                                    const GenerateOptions& opt);
 
 // The same from a stream of mono 16 kHz samples (e.g. AudioReader::read): the log-mel is computed block
-// by block as the samples arrive (log_mel_db_stream), so memory holds the spectrogram (half precision
-// when the model's features are: 29 MB per hour) and never the signal (230 MB per hour). Identical to
+// by block as the samples arrive into a LogMelSpool (a scratch file), so memory holds neither the signal
+// (230 MB per hour) nor the spectrogram; with keep_output off nothing grows with the input. Identical to
 // generate_from_audio on all the samples; input shorter than one chunk is read whole and padded as there.
 GenerateResult generate_from_stream(HA2GModel& model, const SampleSource& read, const GenerateOptions& opt);
 

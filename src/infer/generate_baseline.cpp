@@ -122,6 +122,7 @@ GenerateResult generate_baseline_from_audio(BaselineModel& model, const std::vec
     if (cfg.model == ModelKind::kSeq2Seq)
       loop.after_chunk = [&](torch::Tensor& out, int64_t i) { seq2seq_smooth_chunk(out, i, cfg.n_poses, cfg.n_pre_poses); };
     res.normalized = run_chunk_loop(plan, loop, res.speaker, o);
+    res.n_frames = o.trim_to_audio ? plan.audio_frames : plan.total_frames;
     res.compute_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_begin).count();
     return res;
   });

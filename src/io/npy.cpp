@@ -124,16 +124,14 @@ torch::Tensor parse_npy(std::string_view b, const std::string& src) {
 
 torch::Tensor load_npy(const std::string& path) { return parse_npy(read_file(path), path); }
 
-namespace {
-// The header of a .npy file for the CPU-contiguous tensor t.
-std::string npy_header(const torch::Tensor& t) {
+std::string npy_header(const std::vector<int64_t>& sizes, torch::ScalarType type) {
   const NpyType* nt = nullptr;
   for (const auto& x : kTypes)
-    if (x.type == t.scalar_type()) nt = &x;
-  if (!nt) fail("npy", std::string("unsupported dtype ") + c10::toString(t.scalar_type()));
+    if (x.type == type) nt = &x;
+  if (!nt) fail("npy", std::string("unsupported dtype ") + c10::toString(type));
+  const size_t dim = sizes.size();
   std::string shape = "(";
-  for (int64_t i = 0; i < t.dim(); ++i) shape += std::to_string(t.size(i)) + (t.dim() == 1 || i + 1 < t.dim() ? ", " : "");
-  if (t.dim() > 1) shape.resize(shape.size());
+  for (size_t i = 0; i < dim; ++i) shape += std::to_string(sizes[i]) + (dim == 1 || i + 1 < dim ? ", " : "");
   shape += ")";
   std::string h = std::string("{'descr': '") + nt->descr + "', 'fortran_order': False, 'shape': " + shape + ", }";
   while ((10 + h.size() + 1) % 64) h.push_back(' ');
@@ -144,6 +142,9 @@ std::string npy_header(const torch::Tensor& t) {
   out += h;
   return out;
 }
+
+namespace {
+std::string npy_header(const torch::Tensor& t) { return ha2g::npy_header(t.sizes().vec(), t.scalar_type()); }
 }  // namespace
 
 std::string serialize_npy(const torch::Tensor& t0) {

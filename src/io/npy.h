@@ -25,6 +25,9 @@ torch::Tensor parse_npy(std::string_view bytes, const std::string& source);
 torch::Tensor load_npy(const std::string& path);
 
 std::string serialize_npy(const torch::Tensor& t);
+// The header (magic, version 1.0, padded dict) of a C-order .npy of that shape and dtype: what
+// serialize_npy puts before the data, for writers that stream the data after it.
+std::string npy_header(const std::vector<int64_t>& shape, torch::ScalarType type);
 void save_npy(const std::string& path, const torch::Tensor& t);  // atomic
 
 }  // namespace ha2g

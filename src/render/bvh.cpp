@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <functional>
+#include <memory>
 #include <sstream>
 
 #include "common/atomic_file.h"
@@ -66,23 +67,42 @@ Hierarchy build_hierarchy(const Skeleton& s, double scale) {
 
 }  // namespace
 
-void write_bvh_stream(std::ostream& os, const Motion& m, const BvhOptions& opt) {
-  require(m.skeleton && m.keypoints.defined() && m.n_frames() > 0, "bvh", "no motion to write");
+struct BvhFrameWriter::Impl {
+  Hierarchy h;
+  const Skeleton* sk = nullptr;
+  std::vector<float> values;
+  std::vector<Mat3> local, global;
+};
+
+BvhFrameWriter::BvhFrameWriter(const Skeleton& sk, const BvhOptions& opt) : impl_(std::make_unique<Impl>()) {
   require(opt.scale > 0 && std::isfinite(opt.scale), "bvh", "scale must be positive");
-  const Skeleton& sk = *m.skeleton;
-  const Hierarchy h = build_hierarchy(sk, opt.scale);
+  impl_->sk = &sk;
+  impl_->h = build_hierarchy(sk, opt.scale);
+  impl_->local.resize(impl_->h.sk.joints.size());
+  impl_->global.resize(impl_->h.sk.joints.size());
+}
+
+BvhFrameWriter::~BvhFrameWriter() = default;
+
+void BvhFrameWriter::header(std::ostream& os, int64_t n_frames, double fps) const {
+  require(n_frames > 0 && fps > 0, "bvh", "no motion to write");
+  motion::write_bvh_header(os, impl_->h.sk, n_frames, 1.0 / fps);
+}
+
+void BvhFrameWriter::frames(std::ostream& os, const torch::Tensor& unit_dirs) {
+  const Hierarchy& h = impl_->h;
+  const Skeleton& sk = *impl_->sk;
   const size_t N = h.sk.joints.size();
-  const int64_t T = m.n_frames();
-  const torch::Tensor dirs_all = unit_directions(m);  // (T, B, 3)
+  const int64_t T = unit_dirs.size(0);
+  std::vector<Mat3>& local = impl_->local;
+  std::vector<Mat3>& global = impl_->global;
   // A block of frames at a time (double directions, channel values, text), so an hour of motion needs
-  // no whole-length buffers beyond the motion itself.
+  // no whole-length buffers.
   const int64_t kBlock = 1024;
-  std::vector<float> values(size_t(std::min(T, kBlock)) * size_t(h.sk.n_channels));
-  std::vector<Mat3> local(N), global(N);
-  motion::write_bvh_header(os, h.sk, T, 1.0 / m.fps);
+  impl_->values.resize(size_t(std::min(T, kBlock)) * size_t(h.sk.n_channels));
   for (int64_t t0 = 0; t0 < T; t0 += kBlock) {
     const int64_t nb = std::min(kBlock, T - t0);
-    const torch::Tensor dirs = dirs_all.narrow(0, t0, nb).to(torch::kFloat64).contiguous();
+    const torch::Tensor dirs = unit_dirs.narrow(0, t0, nb).to(torch::kFloat64).contiguous();
     const double* d = dirs.data_ptr<double>();
     for (int64_t t = 0; t < nb; ++t) {
       for (size_t i = 0; i < N; ++i) {
@@ -97,10 +117,17 @@ void write_bvh_stream(std::ostream& os, const Motion& m, const BvhOptions& opt) 
         }
         global[i] = motion::mul(parent, local[i]);
       }
-      motion::pose_to_channels(h.sk, local, {0, 0, 0}, values.data() + size_t(t) * size_t(h.sk.n_channels));
+      motion::pose_to_channels(h.sk, local, {0, 0, 0}, impl_->values.data() + size_t(t) * size_t(h.sk.n_channels));
     }
-    motion::write_bvh_frames(os, h.sk, values.data(), nb);
+    motion::write_bvh_frames(os, h.sk, impl_->values.data(), nb);
   }
+}
+
+void write_bvh_stream(std::ostream& os, const Motion& m, const BvhOptions& opt) {
+  require(m.skeleton && m.keypoints.defined() && m.n_frames() > 0, "bvh", "no motion to write");
+  BvhFrameWriter w(*m.skeleton, opt);
+  w.header(os, m.n_frames(), m.fps);
+  w.frames(os, unit_directions(m));
 }
 
 std::string bvh_string(const Motion& m, const BvhOptions& opt) {

@@ -12,9 +12,9 @@
 
 namespace ha2g {
 
-// Writes a float32 tensor as nested JSON arrays, shortest round-trip decimal per value. Streamed so a
-// one-hour motion (≈20 M numbers) never becomes a JSON DOM in memory.
-void write_json_array(std::ostream& os, const torch::Tensor& t) {
+// Writes a float32 tensor's rows (its dimension 0) as nested JSON arrays separated by commas, shortest
+// round-trip decimal per value. Streamed so a one-hour motion (≈20 M numbers) never becomes a JSON DOM.
+void write_json_rows(std::ostream& os, const torch::Tensor& t) {
   torch::Tensor c = t.to(torch::kFloat32).contiguous();
   const float* p = c.data_ptr<float>();
   const auto sizes = c.sizes().vec();
@@ -24,7 +24,6 @@ void write_json_array(std::ostream& os, const torch::Tensor& t) {
   int64_t idx = 0;
   // Recursive lambda over dimensions; the innermost one prints numbers.
   std::function<void(int)> rec = [&](int d) {
-    os.put('[');
     for (int64_t i = 0; i < sizes[size_t(d)]; ++i) {
       if (i) os.put(',');
       if (d + 1 == nd) {
@@ -36,12 +35,40 @@ void write_json_array(std::ostream& os, const torch::Tensor& t) {
           os.write(buf, r.ptr - buf);
         }
       } else {
+        os.put('[');
         rec(d + 1);
+        os.put(']');
       }
     }
-    os.put(']');
   };
   rec(0);
+}
+
+void write_json_array(std::ostream& os, const torch::Tensor& t) {
+  os.put('[');
+  write_json_rows(os, t);
+  os.put(']');
+}
+
+std::string motion_json_head(const Skeleton& sk, double fps, int64_t n_frames, const nlohmann::json& info) {
+  nlohmann::json head;
+  head["format"] = "ha2g-gestures";
+  head["version"] = 1;
+  head["fps"] = fps;
+  head["n_frames"] = n_frames;
+  head["skeleton"] = sk.name;
+  head["joint_names"] = sk.joint_names;
+  nlohmann::json bones = nlohmann::json::array();
+  for (const auto& b : sk.bones) bones.push_back({b.parent, b.child, b.length});
+  head["bones"] = bones;
+  head["mean_dir_vec"] = sk.mean_dir_vec;
+  if (info.is_object())
+    for (auto it = info.begin(); it != info.end(); ++it) head[it.key()] = it.value();
+  // Metadata first (small, readable at the top of the file), then the frame arrays.
+  std::string h = head.dump(1);
+  h.pop_back();  // the closing '}'
+  while (!h.empty() && (h.back() == '\n' || h.back() == ' ')) h.pop_back();
+  return h;
 }
 
 namespace {
@@ -111,26 +138,8 @@ torch::Tensor unit_directions(const Motion& m) {
 
 void write_motion_json(const std::string& path, const Motion& m) {
   require(m.skeleton && m.keypoints.defined(), path, "no motion to write");
-  const Skeleton& sk = *m.skeleton;
   write_file_atomic(path, [&](std::ostream& os) {
-    nlohmann::json head;
-    head["format"] = "ha2g-gestures";
-    head["version"] = 1;
-    head["fps"] = m.fps;
-    head["n_frames"] = m.n_frames();
-    head["skeleton"] = sk.name;
-    head["joint_names"] = sk.joint_names;
-    nlohmann::json bones = nlohmann::json::array();
-    for (const auto& b : sk.bones) bones.push_back({b.parent, b.child, b.length});
-    head["bones"] = bones;
-    head["mean_dir_vec"] = sk.mean_dir_vec;
-    if (m.info.is_object())
-      for (auto it = m.info.begin(); it != m.info.end(); ++it) head[it.key()] = it.value();
-    // Metadata first (small, readable at the top of the file), then the frame arrays.
-    std::string h = head.dump(1);
-    h.pop_back();  // the closing '}'
-    while (!h.empty() && (h.back() == '\n' || h.back() == ' ')) h.pop_back();
-    os << h << ",\n \"keypoints\": ";
+    os << motion_json_head(*m.skeleton, m.fps, m.n_frames(), m.info) << ",\n \"keypoints\": ";
     write_json_array(os, m.keypoints);
     if (m.normalized.defined()) {
       os << ",\n \"dir_vec_normalized\": ";

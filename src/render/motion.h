@@ -42,6 +42,10 @@ void write_motion_json(const std::string& path, const Motion& m);
 // A tensor as nested JSON arrays of float32 numbers, each the shortest decimal that reads back to the same
 // float (non-finite values as null): the number format of gestures.json, also used by the server's streams.
 void write_json_array(std::ostream& os, const torch::Tensor& t);
+// The same without the outer brackets: the rows of dimension 0, comma-separated (a streamed array's part).
+void write_json_rows(std::ostream& os, const torch::Tensor& t);
+// gestures.json up to its frame arrays: the metadata object, still open (no closing brace or comma).
+std::string motion_json_head(const Skeleton& sk, double fps, int64_t n_frames, const nlohmann::json& info);
 // gestures.npy: keypoints (T, J, 3) float32, atomic.
 void write_motion_npy(const std::string& path, const Motion& m);
 

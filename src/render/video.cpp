@@ -16,6 +16,7 @@ extern "C" {
 #include <cstdio>
 #include <cstring>
 
+#include "audio/features.h"
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/progress.h"
@@ -31,16 +32,7 @@ std::string av_err(int code) {
 
 }  // namespace
 
-AudioSource audio_from_buffer(const float* samples, int64_t n) {
-  auto pos = std::make_shared<int64_t>(0);
-  return [samples, n, pos](float* dst, int64_t max) -> int64_t {
-    int64_t k = std::min(max, n - *pos);
-    if (k <= 0) return 0;
-    std::memcpy(dst, samples + *pos, size_t(k) * sizeof(float));
-    *pos += k;
-    return k;
-  };
-}
+AudioSource audio_from_buffer(const float* samples, int64_t n) { return samples_from_memory(samples, n); }
 
 struct VideoWriter::Impl {
   std::string path, tmp;

@@ -435,7 +435,7 @@ void GestureServer::Impl::run_job(const std::shared_ptr<Job>& job) {
     const double compute = since(t_start);
     nlohmann::ordered_json done = {{"type", "done"},
                            {"id", r.id},
-                           {"n_frames", rep.result.normalized.size(0)},
+                           {"n_frames", rep.result.n_frames},
                            {"fps", model.config().motion_resampling_framerate},
                            {"audio_seconds", rep.result.audio_seconds},
                            {"generate_seconds", rep.result.compute_seconds},
