@@ -58,36 +58,71 @@ SincFilter make_filter(const FilterParams& p) {
 // The resampy inner loop for `count` output samples at time registers tau[0..count). x holds the input
 // from absolute index x0 on (the streaming buffer); n_orig is the input length as far as the right wing
 // may reach. y is float32 and every tap is accumulated as fl32(y + w·x) in double, left wing (i
-// increasing) then right wing (k increasing), as numba runs it.
+// increasing) then right wing (k increasing), as numba runs it. That sum is one long dependent chain per
+// output (~13 cycles a tap: convert, add, convert), so kLanes outputs are accumulated side by side, each
+// in its own order: the same operations on the same values, bit for bit, several times the throughput.
+constexpr int kLanes = 8;
+
+struct Wing {
+  int64_t offset = 0, taps = 0;
+  double eta = 0;
+};
+
 void resampy_range(const float* x, int64_t x0, int64_t n_orig, float* y, const double* tau, int64_t count,
                    const std::vector<double>& win, const std::vector<double>& delta, int precision, double scale) {
   const int64_t nwin = int64_t(win.size());
   const int64_t index_step = int64_t(scale * precision);
-  for (int64_t j = 0; j < count; ++j) {
-    const double time_register = tau[j];
-    const int64_t n = int64_t(time_register);
-    double frac = scale * (time_register - double(n));
-    double index_frac = frac * precision;
-    int64_t offset = int64_t(index_frac);
-    double eta = index_frac - double(offset);
-    float acc = 0.0f;
-    const int64_t i_max = std::min(n + 1, (nwin - offset) / index_step);
-    for (int64_t i = 0; i < i_max; ++i) {
-      const int64_t k = offset + i * index_step;
-      const double weight = win[size_t(k)] + eta * delta[size_t(k)];
-      acc = float(double(acc) + weight * double(x[n - i - x0]));
+  const double* W = win.data();
+  const double* D = delta.data();
+  for (int64_t j0 = 0; j0 < count; j0 += kLanes) {
+    const int L = int(std::min<int64_t>(kLanes, count - j0));
+    int64_t n[kLanes];
+    Wing left[kLanes], right[kLanes];
+    float acc[kLanes];
+    for (int l = 0; l < L; ++l) {
+      const double time_register = tau[j0 + l];
+      n[l] = int64_t(time_register);
+      double frac = scale * (time_register - double(n[l]));
+      double index_frac = frac * precision;
+      left[l].offset = int64_t(index_frac);
+      left[l].eta = index_frac - double(left[l].offset);
+      left[l].taps = std::min(n[l] + 1, (nwin - left[l].offset) / index_step);
+      frac = scale - frac;
+      index_frac = frac * precision;
+      right[l].offset = int64_t(index_frac);
+      right[l].eta = index_frac - double(right[l].offset);
+      right[l].taps = std::min(n_orig - n[l] - 1, (nwin - right[l].offset) / index_step);
+      acc[l] = 0.0f;
     }
-    frac = scale - frac;
-    index_frac = frac * precision;
-    offset = int64_t(index_frac);
-    eta = index_frac - double(offset);
-    const int64_t k_max = std::min(n_orig - n - 1, (nwin - offset) / index_step);
-    for (int64_t i = 0; i < k_max; ++i) {
-      const int64_t k = offset + i * index_step;
-      const double weight = win[size_t(k)] + eta * delta[size_t(k)];
-      acc = float(double(acc) + weight * double(x[n + i + 1 - x0]));
-    }
-    y[j] = acc;
+    // A wing for all lanes: the taps they all have side by side, then each lane's remaining ones. `sign`
+    // −1 walks the input left of n (x[n − i]), +1 right of it (x[n + 1 + i]).
+    auto wing = [&](const Wing* wg, int sign) {
+      int64_t common = INT64_MAX;
+      for (int l = 0; l < L; ++l) common = std::min(common, std::max<int64_t>(wg[l].taps, 0));
+      const float* xs[kLanes];
+      for (int l = 0; l < L; ++l) xs[l] = x + (sign < 0 ? n[l] : n[l] + 1) - x0;
+      if (L == kLanes) {
+        for (int64_t i = 0; i < common; ++i) {
+          const int64_t step = i * index_step, xi = sign < 0 ? -i : i;
+          for (int l = 0; l < kLanes; ++l) {
+            const int64_t k = wg[l].offset + step;
+            const double weight = W[k] + wg[l].eta * D[k];
+            acc[l] = float(double(acc[l]) + weight * double(xs[l][xi]));
+          }
+        }
+      } else {
+        common = 0;
+      }
+      for (int l = 0; l < L; ++l)
+        for (int64_t i = common; i < wg[l].taps; ++i) {
+          const int64_t k = wg[l].offset + i * index_step;
+          const double weight = W[k] + wg[l].eta * D[k];
+          acc[l] = float(double(acc[l]) + weight * double(xs[l][sign < 0 ? -i : i]));
+        }
+    };
+    wing(left, -1);
+    wing(right, +1);
+    for (int l = 0; l < L; ++l) y[j0 + l] = acc[l];
   }
 }
 
