@@ -2,6 +2,7 @@
 // parity fixtures): every float32 rounding happens where numpy's does, so results match to a few ulps.
 #include "audio/features.h"
 
+#include <ATen/Parallel.h>
 #include <c10/util/Half.h>
 #include <sys/mman.h>
 
@@ -10,6 +11,8 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <mutex>
+#include <tuple>
 
 #include "common/atomic_file.h"
 #include "common/error.h"
@@ -82,21 +85,25 @@ void power_blocks(const float* x, int64_t n, int n_fft, int hop, PadMode pad,
     const int64_t B = std::min(block, T - t0);
     torch::Tensor frames = torch::empty({B, n_fft}, torch::kFloat64);
     double* fp = frames.data_ptr<double>();
-    for (int64_t b = 0; b < B; ++b) {
-      const int64_t start = (t0 + b) * hop - half;
-      double* row = fp + b * n_fft;
-      for (int64_t j = 0; j < n_fft; ++j) {
-        int64_t idx = padded_index(start + j, n, pad);
-        row[j] = idx < 0 ? 0.0 : w[size_t(j)] * double(x[idx]);
-      }
-    }
-    torch::Tensor spec = torch::view_as_real(torch::fft::rfft(frames, n_fft, 1)).contiguous();
-    const double* sp = spec.data_ptr<double>();
     out.resize(size_t(B * K));
-    for (int64_t i = 0; i < B * K; ++i) {
-      float m = abs_c64(float(sp[2 * i]), float(sp[2 * i + 1]));
-      out[size_t(i)] = m * m;
-    }
+    // Frames are independent (each row's FFT is the same at any batch size): split over the threads.
+    at::parallel_for(0, B, 64, [&](int64_t b0, int64_t b1) {
+      for (int64_t b = b0; b < b1; ++b) {
+        const int64_t start = (t0 + b) * hop - half;
+        double* row = fp + b * n_fft;
+        for (int64_t j = 0; j < n_fft; ++j) {
+          int64_t idx = padded_index(start + j, n, pad);
+          row[j] = idx < 0 ? 0.0 : w[size_t(j)] * double(x[idx]);
+        }
+      }
+      const torch::Tensor spec =
+          torch::view_as_real(torch::fft::rfft(frames.narrow(0, b0, b1 - b0), n_fft, 1)).contiguous();
+      const double* sp = spec.data_ptr<double>();
+      for (int64_t i = 0; i < (b1 - b0) * K; ++i) {
+        float m = abs_c64(float(sp[2 * i]), float(sp[2 * i + 1]));
+        out[size_t(b0 * K + i)] = m * m;
+      }
+    });
     sink(t0, B, out.data());
   }
 }
@@ -116,7 +123,8 @@ torch::Tensor mel_of_signal(const float* x, int64_t n, int n_fft, int hop, PadMo
   torch::Tensor S = torch::zeros({M, T}, torch::kFloat32);
   float* sp = S.data_ptr<float>();
   power_blocks(x, n, n_fft, hop, pad, [&](int64_t t0, int64_t B, const float* P) {
-    for (int64_t b = 0; b < B; ++b) {
+    at::parallel_for(0, B, 64, [&](int64_t b0, int64_t b1) {
+    for (int64_t b = b0; b < b1; ++b) {
       const float* pt = P + b * K;
       for (int64_t i = 0; i < M; ++i) {
         const float* bi = bp + i * K;
@@ -128,6 +136,7 @@ torch::Tensor mel_of_signal(const float* x, int64_t n, int n_fft, int hop, PadMo
         sp[i * T + t0 + b] = acc;
       }
     }
+    });
   });
   return S;
 }
@@ -213,7 +222,21 @@ torch::Tensor mel_power(const float* x, int64_t n, const MelOptions& o) {
     for (int64_t i = 0; i < n; ++i) xh[size_t(i)] = round_to_half(x[i]);
     x = xh.data();
   }
-  return mel_of_signal(x, n, o.n_fft, o.hop_length, o.pad, mel_basis(o.sample_rate, o.n_fft, o.n_mels, o.fmin, o.fmax));
+  // The filter bank of these options, made once (a stream asks for it at every block).
+  static std::mutex mu;
+  static std::vector<std::pair<std::tuple<int, int, int, double, double>, torch::Tensor>> cache;
+  const auto key = std::make_tuple(o.sample_rate, o.n_fft, o.n_mels, o.fmin, o.fmax);
+  torch::Tensor basis;
+  {
+    const std::lock_guard<std::mutex> lock(mu);
+    for (const auto& [k, b] : cache)
+      if (k == key) basis = b;
+    if (!basis.defined()) {
+      basis = mel_basis(o.sample_rate, o.n_fft, o.n_mels, o.fmin, o.fmax);
+      if (cache.size() < 16) cache.emplace_back(key, basis);
+    }
+  }
+  return mel_of_signal(x, n, o.n_fft, o.hop_length, o.pad, basis);
 }
 
 namespace {
@@ -433,15 +456,25 @@ LogMelSpool::LogMelSpool(const SampleSource& read, const MelOptions& o, int64_t 
     const torch::Tensor p = power.narrow(1, col0, frames).contiguous();  // (n_mels, frames)
     const float* src = p.data_ptr<float>();
     fm.resize(size_t(frames * n_mels_));
-    for (int64_t m = 0; m < n_mels_; ++m)
-      for (int64_t t = 0; t < frames; ++t) {
-        const float s = src[m * frames + t];
-        smax = std::max(smax, s);
-        const float l1 = log_power_db(s, amin32);
-        l1max = std::max(l1max, l1);
-        l1min = std::min(l1min, l1);
-        fm[size_t(t * n_mels_ + m)] = l1;
-      }
+    // Over the threads by bands; maxima and minima do not depend on the order they are taken in.
+    std::mutex mu;
+    at::parallel_for(0, n_mels_, 16, [&](int64_t m0, int64_t m1) {
+      float smax_p = -std::numeric_limits<float>::infinity();
+      float l1max_p = -std::numeric_limits<float>::infinity(), l1min_p = std::numeric_limits<float>::infinity();
+      for (int64_t m = m0; m < m1; ++m)
+        for (int64_t t = 0; t < frames; ++t) {
+          const float s = src[m * frames + t];
+          smax_p = std::max(smax_p, s);
+          const float l1 = log_power_db(s, amin32);
+          l1max_p = std::max(l1max_p, l1);
+          l1min_p = std::min(l1min_p, l1);
+          fm[size_t(t * n_mels_ + m)] = l1;
+        }
+      const std::lock_guard<std::mutex> lock(mu);
+      smax = std::max(smax, smax_p);
+      l1max = std::max(l1max, l1max_p);
+      l1min = std::min(l1min, l1min_p);
+    });
     store_->append(fm.data(), frames, n_frames_);
     n_frames_ += frames;
   };
