@@ -225,7 +225,70 @@ TEST(Segment, SilenceToneAndLongSound) {
   }
 }
 
+// The energy track of a stream is that of the samples in memory, for any split into blocks.
+TEST(Segment, EnergyMeterEqualsTheWholeTrackForAnySplit) {
+  const int sr = 16000;
+  asr::AsrOptions o;
+  std::vector<float> m = music(7);
+  m.resize(m.size() + 77, 0.01f);  // a partial last frame
+  const asr::EnergyTrack want = asr::energy_track(m.data(), int64_t(m.size()), sr, o);
+  for (int64_t step : {int64_t(1), int64_t(159), int64_t(160), int64_t(4097), int64_t(m.size())}) {
+    asr::EnergyMeter meter(sr);
+    for (int64_t at = 0; at < int64_t(m.size()); at += step)
+      meter.push(m.data() + at, std::min<int64_t>(step, int64_t(m.size()) - at));
+    EXPECT_EQ(meter.n_samples(), int64_t(m.size()));
+    const asr::EnergyTrack got = meter.finish(o);
+    EXPECT_EQ(got.db, want.db) << step;
+    EXPECT_EQ(got.threshold_db, want.threshold_db) << step;
+  }
+}
+
 // ------------------------------------------------------------------------------------------ recognition and alignment
+
+// Speech read twice as a stream (any read size) gives recognize()'s words on all the samples.
+TEST(Asr, RecognizesAStreamAsTheSamples) {
+  REQUIRE_ASR_MODEL();
+  std::vector<float> x = spoken(kSentence).samples;
+  x.insert(x.begin(), size_t(16000 * 2), 0.0f);  // silence first: the second pass skips to the speech
+  const asr::Transcript want = asr::recognize(x, test_options());
+  int opened = 0;
+  const std::function<SampleSource()> open = [&]() -> SampleSource {
+    ++opened;
+    auto pos = std::make_shared<int64_t>(0);
+    return [&x, pos](float* d, int64_t max) -> int64_t {
+      const int64_t k = std::min<int64_t>({max, 3000, int64_t(x.size()) - *pos});
+      std::copy(x.begin() + *pos, x.begin() + *pos + k, d);
+      *pos += k;
+      return k;
+    };
+  };
+  const asr::Transcript got = asr::recognize_stream(open, test_options());
+  EXPECT_EQ(opened, 2);
+  ASSERT_EQ(got.words.size(), want.words.size());
+  for (size_t i = 0; i < got.words.size(); ++i) {
+    EXPECT_EQ(got.words[i].word, want.words[i].word);
+    EXPECT_EQ(got.words[i].start, want.words[i].start);
+    EXPECT_EQ(got.words[i].end, want.words[i].end);
+    EXPECT_EQ(got.words[i].confidence, want.words[i].confidence);
+  }
+  EXPECT_EQ(got.speech_seconds, want.speech_seconds);
+  EXPECT_EQ(got.audio_seconds, want.audio_seconds);
+  // Nothing to read, or a stream that is shorter the second time: one-line errors.
+  const std::function<SampleSource()> empty = []() -> SampleSource { return [](float*, int64_t) { return int64_t(0); }; };
+  EXPECT_THROW(asr::recognize_stream(empty, test_options()), Error);
+  opened = 0;
+  const std::function<SampleSource()> shrinking = [&]() -> SampleSource {
+    const int64_t n = ++opened == 1 ? int64_t(x.size()) : int64_t(16000 * 2.5);
+    auto pos = std::make_shared<int64_t>(0);
+    return [&x, pos, n](float* d, int64_t max) -> int64_t {
+      const int64_t k = std::min<int64_t>(max, n - *pos);
+      std::copy(x.begin() + *pos, x.begin() + *pos + k, d);
+      *pos += k;
+      return k;
+    };
+  };
+  EXPECT_THROW(asr::recognize_stream(shrinking, test_options()), Error);
+}
 
 TEST(Asr, RecognizesSpeech) {
   REQUIRE_ASR_MODEL();
@@ -469,6 +532,11 @@ TEST(GenerateCli, RecognizesByDefaultAndRecordsTheSource) {
   EXPECT_EQ(g["settings"]["words"]["source"], "asr") << g["settings"].dump();
   EXPECT_GT(g["settings"]["n_words"].get<int64_t>(), 3);
   EXPECT_FALSE(load_words(d + "/a/words.json").empty());
+  // The file is streamed (recognized from two readings of it): the words are those of the samples in memory.
+  const asr::Transcript in_memory = asr::recognize(load_audio_16k(d + "/talk.wav"), test_options());
+  const std::vector<Word> used = load_words(d + "/a/words.json");
+  ASSERT_EQ(used.size(), in_memory.words.size());
+  for (size_t i = 0; i < used.size(); ++i) EXPECT_EQ(used[i].word, in_memory.words[i].word);
   ASSERT_EQ(test::run(base + d + "/b --asr off", &out), 0) << out;
   g = nlohmann::json::parse(slurp(d + "/b/gestures.json"));
   EXPECT_EQ(g["settings"]["words"]["source"], "none");

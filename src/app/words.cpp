@@ -18,7 +18,14 @@ nlohmann::json ResolvedWords::info() const {
   return j;
 }
 
-ResolvedWords resolve_words(const std::vector<float>& samples_16k, const WordsRequest& r) {
+namespace {
+// The speech to recognize or align to: samples in memory, or a file read as a stream (recognition only).
+struct WordsSpeech {
+  const std::vector<float>* samples = nullptr;
+  const std::function<SampleSource()>* open = nullptr;
+};
+
+ResolvedWords resolve(const WordsSpeech& speech, const WordsRequest& r) {
   const bool timed = !r.words_file.empty() || !r.words_text.empty();
   require(!timed || r.transcript.empty(), "--transcript",
           "give either word timings (--words) or a transcript to align (--transcript), not both");
@@ -31,6 +38,7 @@ ResolvedWords resolve_words(const std::vector<float>& samples_16k, const WordsRe
     return w;
   }
   if (!r.transcript.empty()) {
+    require(speech.samples != nullptr, "--transcript", "aligning a transcript needs the samples in memory");
     std::string text = r.transcript;
     if (!r.transcript_is_text) {
       std::error_code ec;
@@ -38,16 +46,30 @@ ResolvedWords resolve_words(const std::vector<float>& samples_16k, const WordsRe
       text = asr::read_transcript(r.transcript);
     }
     w.source = "aligned";
-    w.transcript = asr::align(samples_16k, asr::transcript_tokens(text), r.asr_options, r.progress);
+    w.transcript = asr::align(*speech.samples, asr::transcript_tokens(text), r.asr_options, r.progress);
   } else if (r.asr) {
     w.source = "asr";
-    w.transcript = asr::recognize(samples_16k, r.asr_options, r.progress);
+    w.transcript = speech.samples ? asr::recognize(*speech.samples, r.asr_options, r.progress)
+                                  : asr::recognize_stream(*speech.open, r.asr_options, r.progress);
   } else {
     return w;
   }
   w.words = w.transcript.model_words();
   w.warnings = w.transcript.warnings;
   return w;
+}
+}  // namespace
+
+ResolvedWords resolve_words(const std::vector<float>& samples_16k, const WordsRequest& r) {
+  WordsSpeech s;
+  s.samples = &samples_16k;
+  return resolve(s, r);
+}
+
+ResolvedWords resolve_words_streamed(const std::function<SampleSource()>& open, const WordsRequest& r) {
+  WordsSpeech s;
+  s.open = &open;
+  return resolve(s, r);
 }
 
 ResolvedWords known_words(const std::vector<Word>& words, const std::string& source) {

@@ -8,19 +8,32 @@
 
 namespace ha2g::asr {
 
-EnergyTrack energy_track(const float* x, int64_t n, int sr, const AsrOptions& o) {
+EnergyMeter::EnergyMeter(int sr) {
   require(sr > 0, "asr", "invalid sample rate");
-  EnergyTrack e;
-  e.hop = std::max<int64_t>(1, sr / 100);
-  const int64_t frames = (n + e.hop - 1) / e.hop;
-  e.db.resize(size_t(frames));
-  for (int64_t f = 0; f < frames; ++f) {
-    const int64_t a = f * e.hop, b = std::min(n, a + e.hop);
-    double s = 0;
-    for (int64_t i = a; i < b; ++i) s += double(x[i]) * double(x[i]);
-    e.db[size_t(f)] = float(10.0 * std::log10(s / double(std::max<int64_t>(1, b - a)) + 1e-12));
+  hop_ = std::max<int64_t>(1, sr / 100);
+}
+
+void EnergyMeter::push(const float* x, int64_t n) {
+  for (int64_t i = 0; i < n; ++i) {
+    sum_ += double(x[i]) * double(x[i]);
+    if (++in_frame_ == hop_) {
+      db_.push_back(float(10.0 * std::log10(sum_ / double(hop_) + 1e-12)));
+      sum_ = 0;
+      in_frame_ = 0;
+    }
   }
-  if (frames == 0) return e;
+  n_ += n;
+}
+
+EnergyTrack EnergyMeter::finish(const AsrOptions& o) {
+  EnergyTrack e;
+  e.hop = hop_;
+  e.db = std::move(db_);
+  if (in_frame_ > 0) e.db.push_back(float(10.0 * std::log10(sum_ / double(in_frame_) + 1e-12)));
+  db_.clear();
+  sum_ = 0;
+  in_frame_ = 0;
+  if (e.db.empty()) return e;
   std::vector<float> sorted = e.db;
   auto pct = [&](double p) {
     size_t k = std::min(sorted.size() - 1, size_t(p * double(sorted.size() - 1)));
@@ -34,6 +47,12 @@ EnergyTrack energy_track(const float* x, int64_t n, int sr, const AsrOptions& o)
   e.threshold_db = float(std::max(o.vad_floor_dbfs, std::min(double(e.floor_db) + o.vad_threshold_db,
                                                              double(e.peak_db) - 25.0)));
   return e;
+}
+
+EnergyTrack energy_track(const float* x, int64_t n, int sr, const AsrOptions& o) {
+  EnergyMeter m(sr);
+  m.push(x, n);
+  return m.finish(o);
 }
 
 int64_t quietest_point(const EnergyTrack& e, int64_t a, int64_t b) {
@@ -54,7 +73,10 @@ int64_t quietest_point(const EnergyTrack& e, int64_t a, int64_t b) {
 }
 
 std::vector<Span> speech_chunks(const float* x, int64_t n, int sr, const AsrOptions& o) {
-  const EnergyTrack e = energy_track(x, n, sr, o);
+  return speech_chunks(energy_track(x, n, sr, o), n, sr, o);
+}
+
+std::vector<Span> speech_chunks(const EnergyTrack& e, int64_t n, int sr, const AsrOptions& o) {
   const int64_t frames = int64_t(e.db.size());
   const double fps = double(sr) / double(e.hop);
   std::vector<Span> runs;  // in frames

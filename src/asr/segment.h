@@ -21,8 +21,24 @@ struct EnergyTrack {
 };
 EnergyTrack energy_track(const float* x, int64_t n, int sample_rate, const AsrOptions& o);
 
-// Speech regions (padded, merged), each at most o.max_chunk_s long. Empty for silence.
+// energy_track of samples that arrive in blocks (a stream): the same values for any split.
+class EnergyMeter {
+ public:
+  explicit EnergyMeter(int sample_rate);
+  void push(const float* x, int64_t n);
+  int64_t n_samples() const { return n_; }
+  EnergyTrack finish(const AsrOptions& o);  // the track of everything pushed, with its thresholds
+
+ private:
+  int64_t hop_ = 160, n_ = 0, in_frame_ = 0;
+  double sum_ = 0;
+  std::vector<float> db_;
+};
+
+// Speech regions (padded, merged), each at most o.max_chunk_s long; increasing and disjoint. Empty for silence.
 std::vector<Span> speech_chunks(const float* x, int64_t n, int sample_rate, const AsrOptions& o);
+// The same from the energy track of the n samples.
+std::vector<Span> speech_chunks(const EnergyTrack& e, int64_t n, int sample_rate, const AsrOptions& o);
 
 // The sample at the centre of the quietest 50 ms within [a, b) (a < b ≤ n), for cutting speech.
 int64_t quietest_point(const EnergyTrack& e, int64_t a, int64_t b);

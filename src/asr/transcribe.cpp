@@ -208,14 +208,15 @@ std::string read_transcript(const std::string& arg) {
 
 // ------------------------------------------------------------------------------------------ recognition
 
-Transcript recognize(const std::vector<float>& x, const AsrOptions& o, bool progress) {
-  o.validate();
-  check_audio(x, o);
-  const double t0 = now_s();
+namespace {
+// Recognition of the speech chunks of n samples (speech_chunks): `fetch(c)` gives chunk c's samples as
+// 16-bit PCM; it is called in chunk order, one call at a time (a stream reads forward).
+Transcript recognize_chunks(int64_t n, const std::vector<Span>& chunks,
+                            const std::function<std::vector<int16_t>(size_t)>& fetch, const AsrOptions& o,
+                            bool progress, double t0) {
   Transcript tr;
   tr.source = "asr";
-  tr.audio_seconds = double(x.size()) / kRate;
-  const std::vector<Span> chunks = speech_chunks(x.data(), int64_t(x.size()), kRate, o);
+  tr.audio_seconds = double(n) / kRate;
   for (const Span& s : chunks) tr.speech_seconds += s.seconds(kRate);
   if (chunks.empty()) {
     tr.warnings.push_back("no speech found in the audio (it is silent or very quiet): no words recognized");
@@ -228,16 +229,24 @@ Transcript recognize(const std::vector<float>& x, const AsrOptions& o, bool prog
   o.dict_path();
 
   std::vector<std::vector<TimedWord>> per_chunk(chunks.size());
-  std::atomic<size_t> next{0};
-  std::mutex mu;
+  size_t next = 0;
+  std::mutex mu, fetch_mu;
   std::exception_ptr error;
   Progress prog("recognize speech", int64_t(std::lround(tr.speech_seconds * 10)), progress);
   auto worker = [&] {
     try {
       SphinxDecoder dec(o, /*with_lm=*/true);
-      for (size_t c; (c = next.fetch_add(1)) < chunks.size();) {
+      for (;;) {
+        size_t c;
+        std::vector<int16_t> pcm;
+        {
+          // Taking the next chunk and reading it together keeps the reads in chunk order.
+          const std::lock_guard<std::mutex> lock(fetch_mu);
+          if (next >= chunks.size()) break;
+          c = next++;
+          pcm = fetch(c);
+        }
         const Span& s = chunks[c];
-        const std::vector<int16_t> pcm = to_pcm16(x.data() + s.begin, s.end - s.begin);
         const double off = double(s.begin) / kRate;
         for (const SphinxSegment& g : dec.recognize(pcm.data(), pcm.size())) {
           if (g.filler) continue;
@@ -248,8 +257,11 @@ Transcript recognize(const std::vector<float>& x, const AsrOptions& o, bool prog
         prog.step(int64_t(std::lround(s.seconds(kRate) * 10)));
       }
     } catch (...) {
-      std::lock_guard<std::mutex> lock(mu);
-      if (!error) error = std::current_exception();
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        if (!error) error = std::current_exception();
+      }
+      std::lock_guard<std::mutex> lock(fetch_mu);
       next = chunks.size();  // the other workers stop too
     }
   };
@@ -282,6 +294,54 @@ Transcript recognize(const std::vector<float>& x, const AsrOptions& o, bool prog
   if (n_dropped) tr.warnings.push_back(std::to_string(n_dropped) + " words below min_confidence were dropped");
   tr.compute_seconds = now_s() - t0;
   return tr;
+}
+}  // namespace
+
+Transcript recognize(const std::vector<float>& x, const AsrOptions& o, bool progress) {
+  o.validate();
+  check_audio(x, o);
+  const double t0 = now_s();
+  const int64_t n = int64_t(x.size());
+  const std::vector<Span> chunks = speech_chunks(x.data(), n, kRate, o);
+  return recognize_chunks(
+      n, chunks, [&](size_t c) { return to_pcm16(x.data() + chunks[c].begin, chunks[c].end - chunks[c].begin); }, o,
+      progress, t0);
+}
+
+Transcript recognize_stream(const std::function<SampleSource()>& open, const AsrOptions& o, bool progress) {
+  o.validate();
+  const double t0 = now_s();
+  // Pass 1: the energy track (one float per 10 ms) and the length.
+  std::vector<float> buf(size_t(1) << 16);
+  EnergyMeter meter(kRate);
+  {
+    const SampleSource read = open();
+    for (int64_t k; (k = read(buf.data(), int64_t(buf.size()))) > 0;) meter.push(buf.data(), k);
+  }
+  const int64_t n = meter.n_samples();
+  require(n > 0, "audio", "no samples");
+  const double secs = double(n) / kRate;
+  require(secs <= double(o.max_audio_s), "audio",
+          fmt("%.0f s of audio is longer than the limit for speech recognition", secs) + " (max_audio_s = " +
+              std::to_string(o.max_audio_s) + ")");
+  const std::vector<Span> chunks = speech_chunks(meter.finish(o), n, kRate, o);
+  // Pass 2: each chunk's samples as the workers ask for them (in order: chunks are increasing, disjoint).
+  const SampleSource read = chunks.empty() ? SampleSource() : open();
+  int64_t pos = 0;
+  std::vector<float> span;
+  auto fetch = [&](size_t c) {
+    const Span& s = chunks[c];
+    span.resize(size_t(s.end - s.begin));
+    while (pos < s.end) {
+      const int64_t want = pos < s.begin ? std::min<int64_t>(int64_t(buf.size()), s.begin - pos) : s.end - pos;
+      float* dst = pos < s.begin ? buf.data() : span.data() + (pos - s.begin);
+      const int64_t k = read(dst, want);
+      require(k > 0, "audio", "the input ended early on its second reading (it changed while being read?)");
+      pos += k;
+    }
+    return to_pcm16(span.data(), s.end - s.begin);
+  };
+  return recognize_chunks(n, chunks, fetch, o, progress, t0);
 }
 
 // ------------------------------------------------------------------------------------------ alignment

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "asr/options.h"
+#include "audio/features.h"
 #include "text/words.h"
 
 namespace ha2g::asr {
@@ -50,6 +51,11 @@ std::string read_transcript(const std::string& text_or_file);
 // Recognizes 16 kHz mono speech. Silence gives no words and a warning; uncertain output (music, noise,
 // another language) gives a warning.
 Transcript recognize(const std::vector<float>& samples_16k, const AsrOptions& o, bool progress = false);
+// The same from speech read twice from `open()` (each call a new reader from the start, e.g. of a file): the
+// first pass keeps only the energy track (one float per 10 ms), the second hands each speech chunk to the
+// decoders as they need it, so memory holds a few chunks, never the signal (230 MB per hour). The same
+// words as recognize() on all the samples.
+Transcript recognize_stream(const std::function<SampleSource()>& open, const AsrOptions& o, bool progress = false);
 
 // Aligns `tokens` to 16 kHz mono speech. Every token gets a time: those the aligner cannot place are
 // interpolated and flagged. Error (one line) when the transcript is far too long for the audio

@@ -134,12 +134,16 @@ Command generate_cmd(
         wr.asr = *asr_mode == "on";
         wr.asr_options = asr_options_from(*asr_args, a->threads);
         wr.progress = !a->quiet;
-        if (!words->empty() || (transcript->empty() && !wr.asr)) {
-          // Nothing needs the whole signal (no recognition or alignment): stream the file, so memory does
-          // not grow with its length (run_pipeline_streamed).
+        if (!words->empty() || transcript->empty()) {
+          // Nothing needs the whole signal (no alignment; recognition reads the file twice): stream the
+          // file, so memory does not grow with its length (asr::recognize_stream, run_pipeline_streamed).
           media::open_audio_input(input);  // a file that cannot be read fails here, before the model loads
           ensure_dir(args.p.out_dir);
-          ResolvedWords w = resolve_words({}, wr);
+          const std::function<SampleSource()> open = [&input]() -> SampleSource {
+            std::shared_ptr<AudioReader> reader = media::open_audio_input(input);
+            return [reader](float* d, int64_t n) { return reader->read(d, n); };
+          };
+          ResolvedWords w = resolve_words_streamed(open, wr);
           if (w.source == "given") w.words = shift_words(w.words, input.read.window.start_s);
           const PipelineOptions p = pipeline_options(args, w);
           return report(p, run_pipeline_streamed(input, w.words, {{"words_file", *words}}, p), w);
