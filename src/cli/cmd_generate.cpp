@@ -1,5 +1,6 @@
 // `ha2g generate` (speech file → gestures) and `ha2g say` (text → espeak-ng speech → gestures).
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "app/words.h"
@@ -138,15 +139,24 @@ Command generate_cmd(
           // Nothing needs the whole signal (no alignment; recognition reads the file twice): stream the
           // file, so memory does not grow with its length (asr::recognize_stream, run_pipeline_streamed).
           media::open_audio_input(input);  // a file that cannot be read fails here, before the model loads
+          // A file that turns out damaged while it is read (the streams read it as they go) leaves no
+          // output folder behind that this run made.
+          std::error_code ec;
+          const bool had_out = std::filesystem::exists(args.p.out_dir, ec);
           ensure_dir(args.p.out_dir);
-          const std::function<SampleSource()> open = [&input]() -> SampleSource {
-            std::shared_ptr<AudioReader> reader = media::open_audio_input(input);
-            return [reader](float* d, int64_t n) { return reader->read(d, n); };
-          };
-          ResolvedWords w = resolve_words_streamed(open, wr);
-          if (w.source == "given") w.words = shift_words(w.words, input.read.window.start_s);
-          const PipelineOptions p = pipeline_options(args, w);
-          return report(p, run_pipeline_streamed(input, w.words, {{"words_file", *words}}, p), w);
+          try {
+            const std::function<SampleSource()> open = [&input]() -> SampleSource {
+              std::shared_ptr<AudioReader> reader = media::open_audio_input(input);
+              return [reader](float* d, int64_t n) { return reader->read(d, n); };
+            };
+            ResolvedWords w = resolve_words_streamed(open, wr);
+            if (w.source == "given") w.words = shift_words(w.words, input.read.window.start_s);
+            const PipelineOptions p = pipeline_options(args, w);
+            return report(p, run_pipeline_streamed(input, w.words, {{"words_file", *words}}, p), w);
+          } catch (...) {
+            if (!had_out) std::filesystem::remove(args.p.out_dir, ec);  // only when empty
+            throw;
+          }
         }
         AudioStreamInfo info;
         std::vector<float> samples = media::load_audio_input(input, &info);
