@@ -339,6 +339,38 @@ TEST(Asr, AlignsATranscript) {
   EXPECT_LT(std::fabs(t2.words[1].start - s2.words[1].start), 0.15);
 }
 
+// A transcript aligned to speech read as a stream (several readings, any read size) gets align()'s times.
+TEST(Asr, AlignsAStreamAsTheSamples) {
+  REQUIRE_ASR_MODEL();
+  std::vector<float> x = spoken(kSentence).samples;
+  x.insert(x.begin(), size_t(16000 * 2), 0.0f);
+  const std::vector<std::string> tokens = asr::transcript_tokens(kSentence);
+  const asr::Transcript want = asr::align(x, tokens, test_options());
+  int opened = 0;
+  const std::function<SampleSource()> open = [&]() -> SampleSource {
+    ++opened;
+    auto pos = std::make_shared<int64_t>(0);
+    return [&x, pos](float* d, int64_t max) -> int64_t {
+      const int64_t k = std::min<int64_t>({max, 2500, int64_t(x.size()) - *pos});
+      std::copy(x.begin() + *pos, x.begin() + *pos + k, d);
+      *pos += k;
+      return k;
+    };
+  };
+  const asr::Transcript got = asr::align_stream(open, tokens, test_options());
+  EXPECT_GE(opened, 2);
+  ASSERT_EQ(got.words.size(), want.words.size());
+  for (size_t i = 0; i < got.words.size(); ++i) {
+    EXPECT_EQ(got.words[i].word, want.words[i].word);
+    EXPECT_EQ(got.words[i].start, want.words[i].start) << i;
+    EXPECT_EQ(got.words[i].end, want.words[i].end) << i;
+    EXPECT_EQ(got.words[i].interpolated, want.words[i].interpolated) << i;
+  }
+  EXPECT_EQ(got.heard, want.heard);
+  EXPECT_EQ(got.n_interpolated, want.n_interpolated);
+  EXPECT_EQ(got.warnings, want.warnings);
+}
+
 TEST(AsrBadInput, Silence) {
   REQUIRE_ASR_MODEL();
   const std::vector<float> x(16000 * 2, 0.0f);

@@ -38,7 +38,6 @@ ResolvedWords resolve(const WordsSpeech& speech, const WordsRequest& r) {
     return w;
   }
   if (!r.transcript.empty()) {
-    require(speech.samples != nullptr, "--transcript", "aligning a transcript needs the samples in memory");
     std::string text = r.transcript;
     if (!r.transcript_is_text) {
       std::error_code ec;
@@ -46,7 +45,9 @@ ResolvedWords resolve(const WordsSpeech& speech, const WordsRequest& r) {
       text = asr::read_transcript(r.transcript);
     }
     w.source = "aligned";
-    w.transcript = asr::align(*speech.samples, asr::transcript_tokens(text), r.asr_options, r.progress);
+    const std::vector<std::string> tokens = asr::transcript_tokens(text);
+    w.transcript = speech.samples ? asr::align(*speech.samples, tokens, r.asr_options, r.progress)
+                                  : asr::align_stream(*speech.open, tokens, r.asr_options, r.progress);
   } else if (r.asr) {
     w.source = "asr";
     w.transcript = speech.samples ? asr::recognize(*speech.samples, r.asr_options, r.progress)

@@ -37,8 +37,8 @@ struct ResolvedWords {
 // words_file / words_text → given; else transcript → aligned; else asr → recognized; else none. Error
 // when both word timings and a transcript are given, and on any bad input (one line).
 ResolvedWords resolve_words(const std::vector<float>& samples_16k, const WordsRequest& r);
-// The same for speech read from `open()` (a new reader from the start at each call; recognition reads it
-// twice: asr::recognize_stream) instead of samples in memory. Aligning a transcript needs the samples: Error.
+// The same for speech read from `open()` (a new reader from the start at each call; recognition and
+// alignment read it several times: asr::recognize_stream, asr::align_stream) instead of samples in memory.
 ResolvedWords resolve_words_streamed(const std::function<SampleSource()>& open, const WordsRequest& r);
 
 // Words known already (espeak-ng's word events for `say`): normalized, tagged with `source`.

@@ -209,11 +209,71 @@ std::string read_transcript(const std::string& arg) {
 // ------------------------------------------------------------------------------------------ recognition
 
 namespace {
-// Recognition of the speech chunks of n samples (speech_chunks): `fetch(c)` gives chunk c's samples as
-// 16-bit PCM; it is called in chunk order, one call at a time (a stream reads forward).
-Transcript recognize_chunks(int64_t n, const std::vector<Span>& chunks,
-                            const std::function<std::vector<int16_t>(size_t)>& fetch, const AsrOptions& o,
-                            bool progress, double t0) {
+// Speech as recognition and alignment read it: its length, its speech chunks (speech_chunks), and its
+// samples [begin, end) as 16-bit PCM — from memory, or from a stream read forward (asked in increasing
+// order; an earlier range starts a new reading) — called one range at a time.
+struct SpeechInput {
+  int64_t n = 0;
+  std::vector<Span> chunks;
+  std::function<std::vector<int16_t>(int64_t begin, int64_t end)> read;
+};
+
+SpeechInput speech_in_memory(const std::vector<float>& x, const AsrOptions& o) {
+  SpeechInput in;
+  in.n = int64_t(x.size());
+  in.chunks = speech_chunks(x.data(), in.n, kRate, o);
+  in.read = [&x](int64_t b, int64_t e) { return to_pcm16(x.data() + b, e - b); };
+  return in;
+}
+
+void check_length(int64_t n, const AsrOptions& o) {
+  require(n > 0, "audio", "no samples");
+  const double secs = double(n) / kRate;
+  require(secs <= double(o.max_audio_s), "audio",
+          fmt("%.0f s of audio is longer than the limit for speech recognition", secs) + " (max_audio_s = " +
+              std::to_string(o.max_audio_s) + ")");
+}
+
+// A first reading keeps only the 10 ms energies (the chunks); ranges are then read from further readings.
+SpeechInput speech_from_stream(const std::function<SampleSource()>& open, const AsrOptions& o) {
+  struct Reader {
+    std::function<SampleSource()> open;
+    SampleSource read;
+    int64_t pos = 0;
+    std::vector<float> buf = std::vector<float>(size_t(1) << 16), span;
+  };
+  auto r = std::make_shared<Reader>();
+  r->open = open;
+  EnergyMeter meter(kRate);
+  {
+    const SampleSource read = open();
+    for (int64_t k; (k = read(r->buf.data(), int64_t(r->buf.size()))) > 0;) meter.push(r->buf.data(), k);
+  }
+  SpeechInput in;
+  in.n = meter.n_samples();
+  check_length(in.n, o);
+  in.chunks = speech_chunks(meter.finish(o), in.n, kRate, o);
+  in.read = [r](int64_t b, int64_t e) {
+    if (!r->read || b < r->pos) r->read = r->open(), r->pos = 0;
+    r->span.resize(size_t(e - b));
+    while (r->pos < e) {
+      const bool skip = r->pos < b;
+      const int64_t want = skip ? std::min<int64_t>(int64_t(r->buf.size()), b - r->pos) : e - r->pos;
+      float* dst = skip ? r->buf.data() : r->span.data() + (r->pos - b);
+      const int64_t k = r->read(dst, want);
+      require(k > 0, "audio", "the input ended early on a second reading (it changed while being read?)");
+      r->pos += k;
+    }
+    return to_pcm16(r->span.data(), e - b);
+  };
+  return in;
+}
+
+// Recognition of the speech chunks; chunk c is read when a decoder takes it, in chunk order.
+Transcript recognize_chunks(const SpeechInput& in, const AsrOptions& o, bool progress, double t0) {
+  const int64_t n = in.n;
+  const std::vector<Span>& chunks = in.chunks;
+  const auto fetch = [&](size_t c) { return in.read(chunks[c].begin, chunks[c].end); };
   Transcript tr;
   tr.source = "asr";
   tr.audio_seconds = double(n) / kRate;
@@ -301,47 +361,13 @@ Transcript recognize(const std::vector<float>& x, const AsrOptions& o, bool prog
   o.validate();
   check_audio(x, o);
   const double t0 = now_s();
-  const int64_t n = int64_t(x.size());
-  const std::vector<Span> chunks = speech_chunks(x.data(), n, kRate, o);
-  return recognize_chunks(
-      n, chunks, [&](size_t c) { return to_pcm16(x.data() + chunks[c].begin, chunks[c].end - chunks[c].begin); }, o,
-      progress, t0);
+  return recognize_chunks(speech_in_memory(x, o), o, progress, t0);
 }
 
 Transcript recognize_stream(const std::function<SampleSource()>& open, const AsrOptions& o, bool progress) {
   o.validate();
   const double t0 = now_s();
-  // Pass 1: the energy track (one float per 10 ms) and the length.
-  std::vector<float> buf(size_t(1) << 16);
-  EnergyMeter meter(kRate);
-  {
-    const SampleSource read = open();
-    for (int64_t k; (k = read(buf.data(), int64_t(buf.size()))) > 0;) meter.push(buf.data(), k);
-  }
-  const int64_t n = meter.n_samples();
-  require(n > 0, "audio", "no samples");
-  const double secs = double(n) / kRate;
-  require(secs <= double(o.max_audio_s), "audio",
-          fmt("%.0f s of audio is longer than the limit for speech recognition", secs) + " (max_audio_s = " +
-              std::to_string(o.max_audio_s) + ")");
-  const std::vector<Span> chunks = speech_chunks(meter.finish(o), n, kRate, o);
-  // Pass 2: each chunk's samples as the workers ask for them (in order: chunks are increasing, disjoint).
-  const SampleSource read = chunks.empty() ? SampleSource() : open();
-  int64_t pos = 0;
-  std::vector<float> span;
-  auto fetch = [&](size_t c) {
-    const Span& s = chunks[c];
-    span.resize(size_t(s.end - s.begin));
-    while (pos < s.end) {
-      const int64_t want = pos < s.begin ? std::min<int64_t>(int64_t(buf.size()), s.begin - pos) : s.end - pos;
-      float* dst = pos < s.begin ? buf.data() : span.data() + (pos - s.begin);
-      const int64_t k = read(dst, want);
-      require(k > 0, "audio", "the input ended early on its second reading (it changed while being read?)");
-      pos += k;
-    }
-    return to_pcm16(span.data(), s.end - s.begin);
-  };
-  return recognize_chunks(n, chunks, fetch, o, progress, t0);
+  return recognize_chunks(speech_from_stream(open, o), o, progress, t0);
 }
 
 // ------------------------------------------------------------------------------------------ alignment
@@ -423,14 +449,12 @@ std::vector<Piece> cut_pieces(const std::vector<TimedWord>& hyp, const WordError
 
 }  // namespace
 
-Transcript align(const std::vector<float>& x, const std::vector<std::string>& tokens, const AsrOptions& o,
-                 bool progress, const Transcript* recognized) {
-  o.validate();
-  check_audio(x, o);
-  const double t0 = now_s();
+namespace {
+Transcript align_speech(const SpeechInput& in, const std::vector<std::string>& tokens, const AsrOptions& o,
+                        bool progress, const Transcript* recognized, double t0) {
   Transcript tr;
   tr.source = "aligned";
-  tr.audio_seconds = double(x.size()) / kRate;
+  tr.audio_seconds = double(in.n) / kRate;
   tr.n_tokens = int64_t(tokens.size());
   if (tokens.empty()) {
     tr.warnings.push_back("the transcript has no words: nothing to align");
@@ -446,10 +470,10 @@ Transcript align(const std::vector<float>& x, const std::vector<std::string>& to
   tr.words.resize(n);
   for (size_t i = 0; i < n; ++i) tr.words[i].word = tokens[i];
 
-  const int64_t total = int64_t(x.size());
-  const std::vector<Span> speech = speech_chunks(x.data(), total, kRate, o);
+  const int64_t total = in.n;
+  const std::vector<Span>& speech = in.chunks;
   // 1. What the recognizer hears, and where it agrees with the transcript.
-  const Transcript heard = recognized ? *recognized : recognize(x, o, progress);
+  const Transcript heard = recognized ? *recognized : recognize_chunks(in, o, progress, now_s());
   std::vector<std::string> ref, hyp;
   for (const auto& w : tokens) ref.push_back(normalize_word(w));
   for (const auto& w : heard.words) hyp.push_back(normalize_word(w.word));
@@ -473,15 +497,24 @@ Transcript align(const std::vector<float>& x, const std::vector<std::string>& to
   // 3. Each piece: a linear grammar of its words (any word may be skipped at a small cost) must be
   // followed to its end; when the search loses it, the piece may end early instead.
   std::vector<char> placed(n, 0);
-  std::atomic<size_t> next{0};
-  std::mutex mu;
+  size_t next = 0;
+  std::mutex mu, fetch_mu;
   std::exception_ptr error;
   Progress prog("align words", int64_t(std::lround(tr.audio_seconds * 10)), progress);
   int64_t n_too_dense = 0, n_strict = 0;  // n_strict: words in pieces whose whole grammar fit the speech
   auto worker = [&] {
     try {
       SphinxDecoder dec(o, /*with_lm=*/false);
-      for (size_t q; (q = next.fetch_add(1)) < pieces.size();) {
+      for (;;) {
+        size_t q;
+        std::vector<int16_t> pcm;
+        {
+          // Taking the next piece and reading it together keeps the reads in order (a stream reads forward).
+          const std::lock_guard<std::mutex> lock(fetch_mu);
+          if (next >= pieces.size()) break;
+          q = next++;
+          if (pieces[q].end > pieces[q].begin) pcm = in.read(pieces[q].begin, pieces[q].end);
+        }
         const Piece& p = pieces[q];
         std::vector<std::string> labels;
         for (size_t i = p.first; i < p.last; ++i) {
@@ -495,7 +528,6 @@ Transcript align(const std::vector<float>& x, const std::vector<std::string>& to
         const double secs = double(p.end - p.begin) / kRate;
         const bool dense = double(labels.size()) > secs * o.max_words_per_second + 4;
         if (!labels.empty() && !dense && p.end > p.begin) {
-          const std::vector<int16_t> pcm = to_pcm16(x.data() + p.begin, p.end - p.begin);
           std::vector<SphinxSegment> segs = dec.align(pcm.data(), pcm.size(), labels, o.skip_prob, false);
           const bool strict = !segs.empty();
           if (!strict) segs = dec.align(pcm.data(), pcm.size(), labels, o.skip_prob, true);
@@ -521,8 +553,11 @@ Transcript align(const std::vector<float>& x, const std::vector<std::string>& to
         prog.step(int64_t(std::lround(secs * 10)));
       }
     } catch (...) {
-      std::lock_guard<std::mutex> lock(mu);
-      if (!error) error = std::current_exception();
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        if (!error) error = std::current_exception();
+      }
+      std::lock_guard<std::mutex> lock(fetch_mu);
       next = pieces.size();
     }
   };
@@ -561,6 +596,22 @@ Transcript align(const std::vector<float>& x, const std::vector<std::string>& to
                           fmt("%.0f", 100 * tr.heard) + "% of its words; check that it is the right transcript");
   tr.compute_seconds = now_s() - t0;
   return tr;
+}
+}  // namespace
+
+Transcript align(const std::vector<float>& x, const std::vector<std::string>& tokens, const AsrOptions& o,
+                 bool progress, const Transcript* recognized) {
+  o.validate();
+  check_audio(x, o);
+  const double t0 = now_s();
+  return align_speech(speech_in_memory(x, o), tokens, o, progress, recognized, t0);
+}
+
+Transcript align_stream(const std::function<SampleSource()>& open, const std::vector<std::string>& tokens,
+                        const AsrOptions& o, bool progress) {
+  o.validate();
+  const double t0 = now_s();
+  return align_speech(speech_from_stream(open, o), tokens, o, progress, nullptr, t0);
 }
 
 }  // namespace ha2g::asr

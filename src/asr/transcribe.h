@@ -52,7 +52,7 @@ std::string read_transcript(const std::string& text_or_file);
 // another language) gives a warning.
 Transcript recognize(const std::vector<float>& samples_16k, const AsrOptions& o, bool progress = false);
 // The same from speech read twice from `open()` (each call a new reader from the start, e.g. of a file): the
-// first pass keeps only the energy track (one float per 10 ms), the second hands each speech chunk to the
+// first reading keeps only the energy track (one float per 10 ms), the second hands each speech chunk to the
 // decoders as they need it, so memory holds a few chunks, never the signal (230 MB per hour). The same
 // words as recognize() on all the samples.
 Transcript recognize_stream(const std::function<SampleSource()>& open, const AsrOptions& o, bool progress = false);
@@ -65,5 +65,9 @@ Transcript recognize_stream(const std::function<SampleSource()>& open, const Asr
 // reused, and its time is not counted again).
 Transcript align(const std::vector<float>& samples_16k, const std::vector<std::string>& tokens, const AsrOptions& o,
                  bool progress = false, const Transcript* recognized = nullptr);
+// The same from speech read from `open()` (a first reading for the energies, then the recognition's
+// chunks and the alignment's pieces in order): align()'s result on all the samples, with bounded memory.
+Transcript align_stream(const std::function<SampleSource()>& open, const std::vector<std::string>& tokens,
+                        const AsrOptions& o, bool progress = false);
 
 }  // namespace ha2g::asr

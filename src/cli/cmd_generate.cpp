@@ -135,9 +135,10 @@ Command generate_cmd(
         wr.asr = *asr_mode == "on";
         wr.asr_options = asr_options_from(*asr_args, a->threads);
         wr.progress = !a->quiet;
-        if (!words->empty() || transcript->empty()) {
-          // Nothing needs the whole signal (no alignment; recognition reads the file twice): stream the
-          // file, so memory does not grow with its length (asr::recognize_stream, run_pipeline_streamed).
+        {
+          // Nothing needs the whole signal (recognition and alignment read the file several times): stream
+          // it, so memory does not grow with its length (asr::recognize_stream / align_stream,
+          // run_pipeline_streamed).
           media::open_audio_input(input);  // a file that cannot be read fails here, before the model loads
           // A file that turns out damaged while it is read (the streams read it as they go) leaves no
           // output folder behind that this run made.
@@ -158,16 +159,6 @@ Command generate_cmd(
             throw;
           }
         }
-        AudioStreamInfo info;
-        std::vector<float> samples = media::load_audio_input(input, &info);
-        ensure_dir(args.p.out_dir);  // before recognition: fail early on an unwritable folder
-        ResolvedWords w = resolve_words(samples, wr);
-        // Given word times are the file's; the speech used starts at --start (aligned and recognized
-        // words are timed on the speech used already).
-        if (w.source == "given") w.words = shift_words(w.words, input.read.window.start_s);
-        nlohmann::json ai = media::audio_input_json(input, info);
-        ai["words_file"] = *words;
-        return finish(args, samples, w, ai);
       };
     });
 
