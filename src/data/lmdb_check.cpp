@@ -78,6 +78,11 @@ class Checker {
       const size_t o = kPageHeader;
       if (get<uint32_t>(m, o) != kMagic) bad("meta page " + std::to_string(i) + " is not an LMDB meta page");
       if (get<uint32_t>(m, o + 4) != kDataVersion) bad("unsupported LMDB data version");
+      // LMDB takes the page size from the meta page it picks (the newer one): both must say the same, or
+      // it maps pages where the check saw none (a fuzzed file made it read past the end: SIGBUS).
+      if (get<uint32_t>(m, o + 24) != psize)
+        bad("its meta pages disagree on the page size (" + std::to_string(psize) + " and " +
+            std::to_string(get<uint32_t>(m, o + 24)) + ")");
       meta[i].main = parse_db(m, o + 24 + kDbRecord);
       meta[i].last = get<uint64_t>(m, o + 24 + 2 * kDbRecord);
       meta[i].txn = get<uint64_t>(m, o + 24 + 2 * kDbRecord + 8);
