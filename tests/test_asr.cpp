@@ -49,6 +49,18 @@ asr::AsrOptions test_options() {
   return o;
 }
 
+// The first n (all: −1) samples of x as a stream delivering at most `step` per read.
+SampleSource read_in_steps(const std::vector<float>& x, int64_t step, int64_t n = -1) {
+  const int64_t end = n < 0 ? int64_t(x.size()) : n;
+  auto pos = std::make_shared<int64_t>(0);
+  return [&x, pos, step, end](float* d, int64_t max) -> int64_t {
+    const int64_t k = std::min<int64_t>({max, step, end - *pos});
+    std::copy(x.begin() + *pos, x.begin() + *pos + k, d);
+    *pos += k;
+    return k;
+  };
+}
+
 // One espeak-ng utterance (16 kHz) with its word events, cached per text and voice.
 const Speech& spoken(const std::string& text, const std::string& voice = "en-us", int rate = 150) {
   static std::map<std::string, Speech> cache;
@@ -254,13 +266,7 @@ TEST(Asr, RecognizesAStreamAsTheSamples) {
   int opened = 0;
   const std::function<SampleSource()> open = [&]() -> SampleSource {
     ++opened;
-    auto pos = std::make_shared<int64_t>(0);
-    return [&x, pos](float* d, int64_t max) -> int64_t {
-      const int64_t k = std::min<int64_t>({max, 3000, int64_t(x.size()) - *pos});
-      std::copy(x.begin() + *pos, x.begin() + *pos + k, d);
-      *pos += k;
-      return k;
-    };
+    return read_in_steps(x, 3000);
   };
   const asr::Transcript got = asr::recognize_stream(open, test_options());
   EXPECT_EQ(opened, 2);
@@ -278,14 +284,7 @@ TEST(Asr, RecognizesAStreamAsTheSamples) {
   EXPECT_THROW(asr::recognize_stream(empty, test_options()), Error);
   opened = 0;
   const std::function<SampleSource()> shrinking = [&]() -> SampleSource {
-    const int64_t n = ++opened == 1 ? int64_t(x.size()) : int64_t(16000 * 2.5);
-    auto pos = std::make_shared<int64_t>(0);
-    return [&x, pos, n](float* d, int64_t max) -> int64_t {
-      const int64_t k = std::min<int64_t>(max, n - *pos);
-      std::copy(x.begin() + *pos, x.begin() + *pos + k, d);
-      *pos += k;
-      return k;
-    };
+    return read_in_steps(x, int64_t(1) << 20, ++opened == 1 ? int64_t(x.size()) : int64_t(16000 * 2.5));
   };
   EXPECT_THROW(asr::recognize_stream(shrinking, test_options()), Error);
 }
@@ -349,13 +348,7 @@ TEST(Asr, AlignsAStreamAsTheSamples) {
   int opened = 0;
   const std::function<SampleSource()> open = [&]() -> SampleSource {
     ++opened;
-    auto pos = std::make_shared<int64_t>(0);
-    return [&x, pos](float* d, int64_t max) -> int64_t {
-      const int64_t k = std::min<int64_t>({max, 2500, int64_t(x.size()) - *pos});
-      std::copy(x.begin() + *pos, x.begin() + *pos + k, d);
-      *pos += k;
-      return k;
-    };
+    return read_in_steps(x, 2500);
   };
   const asr::Transcript got = asr::align_stream(open, tokens, test_options());
   EXPECT_GE(opened, 2);

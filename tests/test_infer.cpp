@@ -107,17 +107,9 @@ TEST(InferMel, SpoolGivesTheStreamsValuesForAnyRange) {
         MelOptions o;
         o.float16_output = f16;
         o.top_db = top_db;
-        int64_t pos = 0;
-        SampleSource src = [&](float* dst, int64_t max) {
-          const int64_t k = std::min(max, n - pos);
-          std::copy(x.begin() + pos, x.begin() + pos + k, dst);
-          pos += k;
-          return k;
-        };
         const torch::Tensor want = log_mel_db_blockwise(x.data(), n, o, 100);
         for (auto where : {LogMelSpool::Storage::kScratchFile, LogMelSpool::Storage::kMemory}) {
-          pos = 0;
-          const LogMelSpool spool(src, o, 100, where);
+          const LogMelSpool spool(samples_from_memory(x.data(), n), o, 100, where);
           SCOPED_TRACE("n " + std::to_string(n) + " f16 " + std::to_string(f16) + " top_db " + std::to_string(top_db));
           EXPECT_EQ(spool.on_disk(), where == LogMelSpool::Storage::kScratchFile);
           EXPECT_EQ(spool.n_samples(), n);
@@ -143,14 +135,7 @@ TEST(InferMel, SpoolGivesTheStreamsValuesForAnyRange) {
   std::optional<TmpDir> bogus_tmp;
   bogus_tmp.emplace();
   auto x = speechlike(16000);
-  int64_t pos = 0;
-  SampleSource src = [&](float* dst, int64_t max) {
-    const int64_t k = std::min<int64_t>(max, int64_t(x.size()) - pos);
-    std::copy(x.begin() + pos, x.begin() + pos + k, dst);
-    pos += k;
-    return k;
-  };
-  const LogMelSpool spool(src, MelOptions{});
+  const LogMelSpool spool(samples_from_memory(x.data(), int64_t(x.size())), MelOptions{});
   bogus_tmp.reset();
   EXPECT_FALSE(spool.on_disk());
   EXPECT_TRUE(torch::equal(spool.all(), log_mel_db(x, MelOptions{})));

@@ -42,13 +42,38 @@ std::string lower_ascii(std::string s) {
   return s;
 }
 
-void check_audio(const std::vector<float>& x, const AsrOptions& o) {
-  require(!x.empty(), "audio", "no samples");
-  const double secs = double(x.size()) / kRate;
+void check_length(int64_t n, const AsrOptions& o) {
+  require(n > 0, "audio", "no samples");
+  const double secs = double(n) / kRate;
   require(secs <= double(o.max_audio_s), "audio",
           fmt("%.0f s of audio is longer than the limit for speech recognition", secs) + " (max_audio_s = " +
               std::to_string(o.max_audio_s) + ")");
 }
+
+void check_audio(const std::vector<float>& x, const AsrOptions& o) { check_length(int64_t(x.size()), o); }
+
+// Hands jobs 0..n−1 out to decoder threads, each job's samples read as it is taken, under one lock: a
+// stream is then read forward in job order. stop() ends the handing out (a worker failed).
+class JobQueue {
+ public:
+  JobQueue(size_t n, std::function<std::vector<int16_t>(size_t)> read) : n_(n), read_(std::move(read)) {}
+  bool take(size_t* job, std::vector<int16_t>* pcm) {
+    const std::lock_guard<std::mutex> lock(mu_);
+    if (next_ >= n_) return false;
+    *job = next_++;
+    *pcm = read_(*job);
+    return true;
+  }
+  void stop() {
+    const std::lock_guard<std::mutex> lock(mu_);
+    next_ = n_;
+  }
+
+ private:
+  std::mutex mu_;
+  size_t next_ = 0, n_;
+  std::function<std::vector<int16_t>(size_t)> read_;
+};
 
 int decoder_threads(const AsrOptions& o, size_t jobs) {
   int n = o.threads > 0 ? int(o.threads) : int(std::max(1u, std::thread::hardware_concurrency()));
@@ -226,14 +251,6 @@ SpeechInput speech_in_memory(const std::vector<float>& x, const AsrOptions& o) {
   return in;
 }
 
-void check_length(int64_t n, const AsrOptions& o) {
-  require(n > 0, "audio", "no samples");
-  const double secs = double(n) / kRate;
-  require(secs <= double(o.max_audio_s), "audio",
-          fmt("%.0f s of audio is longer than the limit for speech recognition", secs) + " (max_audio_s = " +
-              std::to_string(o.max_audio_s) + ")");
-}
-
 // A first reading keeps only the 10 ms energies (the chunks); ranges are then read from further readings.
 SpeechInput speech_from_stream(const std::function<SampleSource()>& open, const AsrOptions& o) {
   struct Reader {
@@ -289,23 +306,16 @@ Transcript recognize_chunks(const SpeechInput& in, const AsrOptions& o, bool pro
   o.dict_path();
 
   std::vector<std::vector<TimedWord>> per_chunk(chunks.size());
-  size_t next = 0;
-  std::mutex mu, fetch_mu;
+  JobQueue jobs(chunks.size(), fetch);
+  std::mutex mu;
   std::exception_ptr error;
   Progress prog("recognize speech", int64_t(std::lround(tr.speech_seconds * 10)), progress);
   auto worker = [&] {
     try {
       SphinxDecoder dec(o, /*with_lm=*/true);
-      for (;;) {
-        size_t c;
-        std::vector<int16_t> pcm;
-        {
-          // Taking the next chunk and reading it together keeps the reads in chunk order.
-          const std::lock_guard<std::mutex> lock(fetch_mu);
-          if (next >= chunks.size()) break;
-          c = next++;
-          pcm = fetch(c);
-        }
+      size_t c;
+      std::vector<int16_t> pcm;
+      while (jobs.take(&c, &pcm)) {
         const Span& s = chunks[c];
         const double off = double(s.begin) / kRate;
         for (const SphinxSegment& g : dec.recognize(pcm.data(), pcm.size())) {
@@ -321,8 +331,7 @@ Transcript recognize_chunks(const SpeechInput& in, const AsrOptions& o, bool pro
         std::lock_guard<std::mutex> lock(mu);
         if (!error) error = std::current_exception();
       }
-      std::lock_guard<std::mutex> lock(fetch_mu);
-      next = chunks.size();  // the other workers stop too
+      jobs.stop();  // the other workers stop too
     }
   };
   const int n_threads = decoder_threads(o, chunks.size());
@@ -497,24 +506,19 @@ Transcript align_speech(const SpeechInput& in, const std::vector<std::string>& t
   // 3. Each piece: a linear grammar of its words (any word may be skipped at a small cost) must be
   // followed to its end; when the search loses it, the piece may end early instead.
   std::vector<char> placed(n, 0);
-  size_t next = 0;
-  std::mutex mu, fetch_mu;
+  JobQueue jobs(pieces.size(), [&](size_t q) {
+    return pieces[q].end > pieces[q].begin ? in.read(pieces[q].begin, pieces[q].end) : std::vector<int16_t>();
+  });
+  std::mutex mu;
   std::exception_ptr error;
   Progress prog("align words", int64_t(std::lround(tr.audio_seconds * 10)), progress);
   int64_t n_too_dense = 0, n_strict = 0;  // n_strict: words in pieces whose whole grammar fit the speech
   auto worker = [&] {
     try {
       SphinxDecoder dec(o, /*with_lm=*/false);
-      for (;;) {
-        size_t q;
-        std::vector<int16_t> pcm;
-        {
-          // Taking the next piece and reading it together keeps the reads in order (a stream reads forward).
-          const std::lock_guard<std::mutex> lock(fetch_mu);
-          if (next >= pieces.size()) break;
-          q = next++;
-          if (pieces[q].end > pieces[q].begin) pcm = in.read(pieces[q].begin, pieces[q].end);
-        }
+      size_t q;
+      std::vector<int16_t> pcm;
+      while (jobs.take(&q, &pcm)) {
         const Piece& p = pieces[q];
         std::vector<std::string> labels;
         for (size_t i = p.first; i < p.last; ++i) {
@@ -557,8 +561,7 @@ Transcript align_speech(const SpeechInput& in, const std::vector<std::string>& t
         std::lock_guard<std::mutex> lock(mu);
         if (!error) error = std::current_exception();
       }
-      std::lock_guard<std::mutex> lock(fetch_mu);
-      next = pieces.size();
+      jobs.stop();
     }
   };
   const int n_threads = decoder_threads(o, pieces.size());
